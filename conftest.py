@@ -1,0 +1,38 @@
+"""Shared fixtures: every ROS test gets its own ROS_DOMAIN_ID and its own rclpy Context."""
+
+from __future__ import annotations
+
+import os
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("MPLBACKEND", "Agg")
+_rng = random.Random(int.from_bytes(os.urandom(8), "little"))
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> int:
+    """A domain of its own (1..200) for this test; subprocesses inherit it through the env."""
+    domain = _rng.randint(1, 200)
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return domain
+
+
+@pytest.fixture
+def ros_context(ros_domain):
+    """An initialised rclpy Context in the test's domain, shut down afterwards."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=ros_domain)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -1,0 +1,16 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>pkg_mcap</name>
+  <version>0.1.0</version>
+  <description>rosbag2-compatible MCAP recorder, replay, reader and analysis</description>
+  <maintainer email="lab@localhost">Adaptive control lab</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>pkg_plant</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,130 @@
+"""Equations of motion of the cart + double pendulum, eq (10), and the regressor (13)-(15).
+
+H(q) q̈ + C(q, q̇) q̇ + g(q) = Q                                                        (2)
+
+with q = [q1, q2, q3] = [pendulum_1, pendulum_2, cart]. Two variants of C:
+
+- ``paper``: eq (10) as printed. Rows 1-2 carry -m_i L_i cos q_i q̇_i q̇_3, split between
+  C_ii and C_i3 as eq (14) does.
+- ``lagrangian``: what the Euler-Lagrange equations of L = ½ q̇ᵀH q̇ + Σ m_i g L_i sin q_i give:
+  those row 1-2 terms cancel, and Ḣ - 2C is skew-symmetric.
+
+Everything here is pure Python/numpy; the stepper and the controllers both use it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .params import MODELS, PlantParams
+
+
+def _inertia_entries(q, p: PlantParams):
+    """The non-zero entries (H11, H22, H13, H23, H33) of H(q), eq (10)."""
+    return (
+        p.m1 * p.L1 * p.L1,
+        p.m2 * p.L2 * p.L2,
+        -p.m1 * p.L1 * math.sin(q[0]),
+        -p.m2 * p.L2 * math.sin(q[1]),
+        p.M + p.m1 + p.m2,
+    )
+
+
+def _coriolis_entries(q, qd, p: PlantParams, model: str):
+    """The non-zero entries (C11, C13, C22, C23, C31, C32) of C(q, q̇)."""
+    a1 = -p.m1 * p.L1 * math.cos(q[0])  # ∂H13/∂q1
+    a2 = -p.m2 * p.L2 * math.cos(q[1])  # ∂H23/∂q2
+    if model == "paper":  # eq (10) rows 1-2, split as in eq (14)
+        c11, c13 = 0.5 * a1 * qd[2], 0.5 * a1 * qd[0]
+        c22, c23 = 0.5 * a2 * qd[2], 0.5 * a2 * qd[1]
+    elif model == "lagrangian":
+        c11 = c13 = c22 = c23 = 0.0
+    else:
+        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+    return c11, c13, c22, c23, a1 * qd[0], a2 * qd[1]
+
+
+def _gravity_entries(q, p: PlantParams):
+    """g(q) of eq (10): the potential is V = -Σ m_i g L_i sin q_i."""
+    return (-p.m1 * p.g * p.L1 * math.cos(q[0]), -p.m2 * p.g * p.L2 * math.cos(q[1]), 0.0)
+
+
+def inertia(q, p: PlantParams) -> np.ndarray:
+    """H(q) of eq (10)."""
+    h11, h22, h13, h23, h33 = _inertia_entries(q, p)
+    return np.array([[h11, 0.0, h13], [0.0, h22, h23], [h13, h23, h33]])
+
+
+def coriolis(q, qd, p: PlantParams, model: str) -> np.ndarray:
+    """C(q, q̇), linear in q̇, with C q̇ the velocity terms of eq (10) (or of the Lagrangian)."""
+    c11, c13, c22, c23, c31, c32 = _coriolis_entries(q, qd, p, model)
+    return np.array([[c11, 0.0, c13], [0.0, c22, c23], [c31, c32, 0.0]])
+
+
+def gravity(q, p: PlantParams) -> np.ndarray:
+    """g(q) of eq (10)."""
+    return np.array(_gravity_entries(q, p))
+
+
+def bias(q, qd, p: PlantParams, model: str) -> tuple[float, float, float]:
+    """h(q, q̇) = C(q, q̇) q̇ + g(q) as three floats."""
+    c11, c13, c22, c23, c31, c32 = _coriolis_entries(q, qd, p, model)
+    g1, g2, g3 = _gravity_entries(q, p)
+    return (
+        c11 * qd[0] + c13 * qd[2] + g1,
+        c22 * qd[1] + c23 * qd[2] + g2,
+        c31 * qd[0] + c32 * qd[1] + g3,
+    )
+
+
+def solve_inertia(q, p: PlantParams, rhs) -> tuple[float, float, float]:
+    """H(q)⁻¹ rhs, using the arrow shape of H (zero H12): no general 3x3 solve."""
+    h11, h22, h13, h23, h33 = _inertia_entries(q, p)
+    r1, r2, r3 = rhs
+    # Schur complement of the diagonal block; it is M + m1 cos² q1 + m2 cos² q2 > 0.
+    schur = h33 - h13 * h13 / h11 - h23 * h23 / h22
+    x3 = (r3 - h13 * r1 / h11 - h23 * r2 / h22) / schur
+    return (r1 - h13 * x3) / h11, (r2 - h23 * x3) / h22, x3
+
+
+def forward_dynamics(q, qd, force, p: PlantParams, model: str) -> tuple[float, float, float]:
+    """q̈ = H⁻¹ (Q - C q̇ - g), eq (2) solved for the accelerations."""
+    h = bias(q, qd, p, model)
+    return solve_inertia(q, p, (force[0] - h[0], force[1] - h[1], force[2] - h[2]))
+
+
+def energy(q, qd, p: PlantParams) -> float:
+    """Total energy ½ q̇ᵀ H q̇ + V(q), V = -Σ m_i g L_i sin q_i (consistent with g(q))."""
+    qd = np.asarray(qd, dtype=float)
+    kinetic = 0.5 * qd @ inertia(q, p) @ qd
+    potential = -p.m1 * p.g * p.L1 * math.sin(q[0]) - p.m2 * p.g * p.L2 * math.sin(q[1])
+    return float(kinetic + potential)
+
+
+def parameter_vector(p: PlantParams) -> np.ndarray:
+    """p = [m1, m2, M + m1 + m2], the parameters the Slotine-Li law adapts, eq (13)."""
+    return np.array([p.m1, p.m2, p.M + p.m1 + p.m2])
+
+
+def regressor(q, qd, v, vd, p: PlantParams, model: str) -> np.ndarray:
+    """Y(q, q̇, v, v̇) with Y p = H v̇ + C v + g, the sum of eqs (13), (14) and (15).
+
+    Only the geometry (L1, L2, g) of ``p`` is used: the masses are what Y multiplies.
+    """
+    L1, L2, g = p.L1, p.L2, p.g
+    s1, c1 = math.sin(q[0]), math.cos(q[0])
+    s2, c2 = math.sin(q[1]), math.cos(q[1])
+    # (13): inertia; (15): gravity
+    y11 = L1 * L1 * vd[0] - L1 * s1 * vd[2] - L1 * g * c1
+    y22 = L2 * L2 * vd[1] - L2 * s2 * vd[2] - L2 * g * c2
+    y31 = -L1 * s1 * vd[0] - L1 * c1 * qd[0] * v[0]  # (13) + (14), row 3
+    y32 = -L2 * s2 * vd[1] - L2 * c2 * qd[1] * v[1]
+    y33 = vd[2]
+    if model == "paper":  # (14), rows 1-2
+        y11 -= L1 * c1 * (qd[2] * v[0] + qd[0] * v[2]) / 2.0
+        y22 -= L2 * c2 * (qd[2] * v[1] + qd[1] * v[2]) / 2.0
+    elif model != "lagrangian":
+        raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+    return np.array([[y11, 0.0, 0.0], [0.0, y22, 0.0], [y31, y32, y33]])

@@ -1,0 +1,118 @@
+"""Frozen parameter structs of the plant, with the paper's section 4 values as defaults.
+
+Every struct has ``validate()``; it raises :class:`ParameterError` naming the parameter, its
+value and what is allowed. Nodes run it at start-up and on every parameter change.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+JOINT_NAMES = ("pendulum_1", "pendulum_2", "cart")
+MODELS = ("paper", "lagrangian")
+
+
+class ParameterError(ValueError):
+    """A parameter value that is refused; the message names it, its value and what is allowed."""
+
+    def __init__(self, name: str, value, allowed: str):
+        super().__init__(f"parameter '{name}' = {value!r} is invalid: {allowed}")
+        self.name = name
+        self.value = value
+        self.allowed = allowed
+
+
+def require_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(name, value, "must be a finite number > 0")
+
+
+def require_nonnegative(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ParameterError(name, value, "must be a finite number >= 0")
+
+
+def require_choice(name: str, value: str, choices) -> None:
+    if value not in choices:
+        raise ParameterError(name, value, "must be one of " + ", ".join(choices))
+
+
+def require_vector(name: str, value, length: int = 3) -> tuple[float, ...]:
+    """One finite number per axle (``length`` of them); returns them as a tuple of floats."""
+    try:
+        values = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(name, value, f"must be a list of {length} finite numbers") from None
+    if len(values) != length or not all(math.isfinite(v) for v in values):
+        raise ParameterError(name, value, f"must be a list of {length} finite numbers")
+    return values
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """Inertia and geometry of the cart + double pendulum (section 4)."""
+
+    M: float = 5.0  # cart mass [kg]
+    m1: float = 6.0  # mass of the first pendulum's ball [kg]
+    m2: float = 4.0  # mass of the second pendulum's ball [kg]
+    L1: float = 2.0  # first arm length [m]
+    L2: float = 3.0  # second arm length [m]
+    g: float = 9.1  # gravitational acceleration [m/s^2], as in the paper
+
+    def validate(self, prefix: str = "") -> PlantParams:
+        for name in ("M", "m1", "m2", "L1", "L2"):
+            require_positive(prefix + name, getattr(self, name))
+        require_nonnegative(prefix + "g", self.g)
+        return self
+
+
+@dataclass(frozen=True)
+class LuGreParams:
+    """LuGre friction of one axle, eq (12). Units: N, m for the cart; N·m, rad for the arms."""
+
+    sigma0: float  # bristle stiffness [N/m | N·m/rad]
+    sigma1: float  # bristle damping [N·s/m | N·m·s/rad]
+    viscous: float  # F_v, viscous coefficient [N·s/m | N·m·s/rad]
+    coulomb: float  # F_C, Coulomb level [N | N·m]
+    stiction: float  # F_S, stiction excess [N | N·m]
+    stribeck_velocity: float  # v_s [m/s | rad/s]
+
+    def validate(self, prefix: str = "") -> LuGreParams:
+        for name in ("sigma0", "stribeck_velocity"):
+            require_positive(prefix + name, getattr(self, name))
+        for name in ("sigma1", "viscous", "coulomb", "stiction"):
+            require_nonnegative(prefix + name, getattr(self, name))
+        if self.coulomb + self.stiction <= 0:
+            raise ParameterError(prefix + "coulomb", self.coulomb, "F_C + F_S must be > 0")
+        return self
+
+
+# Section 4: axle 1 (pendulum_1), axle 2 (pendulum_2), axle 3 (cart).
+PAPER_FRICTION = (
+    LuGreParams(10.0, 150.0, 1.0, 100.0, 200.0, 0.1),
+    LuGreParams(20.0, 300.0, 2.0, 200.0, 400.0, 0.2),
+    LuGreParams(30.0, 450.0, 3.0, 300.0, 300.0, 0.3),
+)
+
+# The rough model of the controllers in the imprecise cases (section 4).
+ROUGH_MODEL = PlantParams(M=2.5, m1=2.4, m2=1.2)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """Everything the pure stepper needs."""
+
+    params: PlantParams = field(default_factory=PlantParams)
+    friction: tuple[LuGreParams, LuGreParams, LuGreParams] = PAPER_FRICTION
+    friction_enabled: bool = False  # LuGre forces act on the axles
+    model: str = "paper"  # 'paper' = eq (10) as printed; 'lagrangian' = Euler-Lagrange of (1)
+
+    def validate(self) -> PlantConfig:
+        self.params.validate()
+        if len(self.friction) != 3:
+            raise ParameterError("friction", self.friction, "one LuGre set per axle (3)")
+        for name, axle in zip(JOINT_NAMES, self.friction):
+            axle.validate(f"friction.{name}.")
+        require_choice("model", self.model, MODELS)
+        return self

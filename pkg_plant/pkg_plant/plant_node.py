@@ -1,0 +1,383 @@
+"""plant_node: integrates the cart + double pendulum at dt and publishes its state.
+
+A thin adapter around :class:`pkg_plant.stepper.PlantStepper`. In ``sync:=lockstep`` the plant
+publishes state n, waits for the ``/joint_commands`` (and, with ``use_disturbance``, the
+``/disturbance``) stamped t_n, then integrates. In ``sync:=realtime`` a wall-clock loop steps
+every dt with the latest command held (zero-order hold).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from .params import (
+    JOINT_NAMES,
+    PAPER_FRICTION,
+    LuGreParams,
+    ParameterError,
+    PlantConfig,
+    PlantParams,
+    require_choice,
+    require_nonnegative,
+    require_positive,
+    require_vector,
+)
+from .ros_io import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    accept,
+    check_joint_message,
+    declare,
+    graph_qos,
+    joint_state,
+    ns_to_stamp,
+    refuse,
+    run_node,
+    stamp_to_ns,
+)
+from .stepper import ZERO3, PlantState, PlantStepper
+
+SYNC_MODES = ("lockstep", "realtime")
+LUGRE_FIELDS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction", "stribeck_velocity")
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How the node runs the stepper (everything that is not physics)."""
+
+    sync: str = "lockstep"  # 'lockstep' | 'realtime'
+    duration: float = 20.0  # simulated time to run [s]; 0 runs until stopped
+    dt: float = 0.001  # integration step [s]
+    use_disturbance: bool = False  # wait for / apply /disturbance
+    command_timeout: float = 5.0  # lockstep: longest wait for an answer [s]
+    effort_limit: float = 1.0e5  # drive saturation per axle [N·m | N]
+    min_subscribers: int = 1  # matched /joint_states subscribers needed to start
+    start_timeout: float = 30.0  # longest wait for those peers [s]
+    resend_period: float = 1.0  # lockstep: republish an unanswered state after this [s]
+    max_velocity: float = 1.0e3  # |q̇| bound; beyond it the run fails [rad/s | m/s]
+    max_position: float = 1.0e4  # |q| bound [rad | m]
+    late_tolerance: float = 0.0005  # realtime: a period this late counts as late [s]
+
+    def validate(self) -> RunSettings:
+        require_choice("sync", self.sync, SYNC_MODES)
+        require_nonnegative("duration", self.duration)
+        require_positive("dt", self.dt)
+        if self.dt > 0.1:
+            raise ParameterError("dt", self.dt, "must be <= 0.1 s")
+        for name in ("command_timeout", "effort_limit", "start_timeout", "resend_period",
+                     "max_velocity", "max_position", "late_tolerance"):
+            require_positive(name, getattr(self, name))
+        if not isinstance(self.min_subscribers, int) or self.min_subscribers < 0:
+            raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
+        return self
+
+    @property
+    def dt_ns(self) -> int:
+        return round(self.dt * 1e9)
+
+    @property
+    def total_states(self) -> int:
+        """States to publish (duration/dt); 0 = unbounded."""
+        return round(self.duration / self.dt)
+
+
+def defaults() -> dict:
+    run, plant, init = RunSettings(), PlantParams(), (0.6, -0.4, 0.0)
+    values = {name: getattr(run, name) for name in RunSettings.__dataclass_fields__}
+    values.update(model="paper", friction=False)
+    values.update({name: getattr(plant, name) for name in PlantParams.__dataclass_fields__})
+    for name in LUGRE_FIELDS:
+        values[f"lugre.{name}"] = [getattr(axle, name) for axle in PAPER_FRICTION]
+    values.update({"initial_state.q": list(init), "initial_state.qd": [0.0] * 3,
+                   "initial_state.z": [0.0] * 3})
+    return values
+
+
+def configure(values: dict) -> tuple[RunSettings, PlantConfig, PlantState]:
+    """Parameter values -> validated structs; raises ParameterError."""
+    run = RunSettings(**{k: values[k] for k in RunSettings.__dataclass_fields__}).validate()
+    lugre = {name: require_vector(f"lugre.{name}", values[f"lugre.{name}"])
+             for name in LUGRE_FIELDS}
+    friction = tuple(LuGreParams(**{n: lugre[n][axle] for n in LUGRE_FIELDS})
+                     for axle in range(3))
+    if not isinstance(values["friction"], bool):
+        raise ParameterError("friction", values["friction"], "must be true or false")
+    config = PlantConfig(
+        params=PlantParams(**{k: values[k] for k in PlantParams.__dataclass_fields__}),
+        friction=friction, friction_enabled=values["friction"], model=values["model"],
+    ).validate()
+    initial = PlantState.make(values["initial_state.q"], values["initial_state.qd"],
+                              values["initial_state.z"])
+    return run, config, initial
+
+
+class PlantNode(Node):
+    NODE_NAME = "plant"
+    LIVE = ("effort_limit", "command_timeout", "resend_period")  # changeable while running
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self._values = declare(self, defaults())
+        self.run, config, self.state = configure(self._values)
+        self.stepper = PlantStepper(config)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.done = Future()
+        self.failure: str | None = None  # why the run stopped early
+        qos = graph_qos()
+        self.pub_state = self.create_publisher(JointState, "/joint_states", qos)
+        self.pub_friction = self.create_publisher(JointState, "/plant/friction", qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.sub_command = self.create_subscription(
+            JointState, "/joint_commands", self._on_command, qos)
+        self.sub_disturbance = None
+        if self.run.use_disturbance:
+            self.sub_disturbance = self.create_subscription(
+                JointState, "/disturbance", self._on_disturbance, qos)
+        self.step = 0
+        self.drive = ZERO3  # the command applied over the last step (published as effort)
+        self.command = None  # lockstep: the answer for t_n; realtime: (stamp, effort) held
+        self.disturbance = None
+        self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0, waits=0)
+        self.periods_ns: list[int] = []
+        self._started_wall = None
+        self._last_progress = time.monotonic()
+        self._created = time.monotonic()
+        self._lock = threading.Lock()
+        self._thread = None
+        self._stop = threading.Event()
+        self.timer = self.create_timer(0.02, self._on_timer)
+        p = config.params
+        self.get_logger().info(
+            f"plant: model={config.model} friction={config.friction_enabled} "
+            f"sync={self.run.sync} dt={self.run.dt} duration={self.run.duration} "
+            f"(M={p.M}, m1={p.m1}, m2={p.m2}, L1={p.L1}, L2={p.L2}, g={p.g}); "
+            f"waiting for {self.run.min_subscribers} /joint_states subscriber(s)")
+
+    # ---- parameters -------------------------------------------------------------------
+    def _on_set_parameters(self, params):
+        changed = dict(self._values)
+        for param in params:
+            if param.name not in self.LIVE and param.value != self._values.get(param.name):
+                return refuse(f"'{param.name}' is fixed for the run; allowed live: "
+                              + ", ".join(self.LIVE))
+            changed[param.name] = param.value
+        try:
+            run, _, _ = configure(changed)
+        except (ParameterError, TypeError) as err:
+            return refuse(str(err))
+        self._values, self.run = changed, run
+        return accept()
+
+    # ---- inputs -------------------------------------------------------------------------
+    def _refuse(self, topic: str, reason: str) -> None:
+        self.counts["refused"] += 1
+        self.get_logger().warn(
+            f"refused {topic} message ({self.counts['refused']} so far): {reason}",
+            throttle_duration_sec=1.0)
+
+    def _t_ns(self) -> int:
+        return self.step * self.run.dt_ns
+
+    def _accept_input(self, msg, topic):
+        values, reason = check_joint_message(msg, ("effort",))
+        if reason is not None:
+            self._refuse(topic, reason)
+            return None, None
+        return stamp_to_ns(msg.header.stamp), values[0]
+
+    def _on_command(self, msg: JointState) -> None:
+        stamp, effort = self._accept_input(msg, "/joint_commands")
+        if effort is None:
+            return
+        if self.run.sync == "realtime":
+            self.command = (stamp, effort)
+            return
+        if self._started_wall is None or self.done.done():
+            return
+        if stamp < self._t_ns():
+            self.counts["stale"] += 1  # an answer to a state we already integrated
+            return
+        if stamp > self._t_ns():
+            self._refuse("/joint_commands", f"stamp {stamp} ns is ahead of the state "
+                         f"t_n={self._t_ns()} ns")
+            return
+        self.command = effort
+        self._try_lockstep_step()
+
+    def _on_disturbance(self, msg: JointState) -> None:
+        stamp, effort = self._accept_input(msg, "/disturbance")
+        if effort is None:
+            return
+        if self.run.sync == "realtime":
+            self.disturbance = effort
+            return
+        if self._started_wall is None or self.done.done() or stamp != self._t_ns():
+            return
+        self.disturbance = effort
+        self._try_lockstep_step()
+
+    # ---- stepping ----------------------------------------------------------------------
+    def _saturate(self, effort):
+        limit = self.run.effort_limit
+        clipped = tuple(min(limit, max(-limit, v)) for v in effort)
+        if clipped != tuple(effort):
+            self.counts["saturated"] += 1
+        return clipped
+
+    def _publish_state(self) -> None:
+        t_ns = self._t_ns()
+        s = self.state
+        self.pub_state.publish(joint_state(t_ns, JOINT_NAMES, s.q, s.qd, self.drive))
+        self.pub_clock.publish(Clock(clock=ns_to_stamp(t_ns)))
+
+    def _advance(self, drive, disturbance) -> bool:
+        """Integrate state n -> n+1; publish friction of n and state n+1. False when done."""
+        self.drive = self._saturate(drive)
+        result = self.stepper.step(self.state, self.drive, disturbance, self.run.dt)
+        self.pub_friction.publish(joint_state(
+            self._t_ns(), JOINT_NAMES, self.state.bristle_state, (), result.friction))
+        nxt = result.state
+        values = nxt.q + nxt.qd + nxt.bristle_state
+        if not all(math.isfinite(v) for v in values) or \
+                max(map(abs, nxt.qd)) > self.run.max_velocity or \
+                max(map(abs, nxt.q)) > self.run.max_position:
+            self._finish(EXIT_FAILURE, (
+                f"state left its bounds after step {self.step} (t={self.step * self.run.dt:.3f}"
+                f" s): q={list(nxt.q)}, qd={list(nxt.qd)}, z={list(nxt.bristle_state)}; "
+                f"bounds |q|<={self.run.max_position}, |qd|<={self.run.max_velocity}"))
+            return False
+        self.state = nxt
+        self.step += 1
+        if self.run.total_states and self.step >= self.run.total_states:
+            self._finish(EXIT_OK, None)
+            return False
+        self._publish_state()
+        return True
+
+    def _try_lockstep_step(self) -> None:
+        if self.command is None or (self.run.use_disturbance and self.disturbance is None):
+            return
+        command, disturbance = self.command, self.disturbance or ZERO3
+        self.command = self.disturbance = None
+        self._last_progress = time.monotonic()
+        self._advance(command, disturbance)
+
+    def _realtime_loop(self) -> None:
+        period = self.run.dt_ns
+        late = round(self.run.late_tolerance * 1e9)
+        start = time.perf_counter_ns()
+        previous = start
+        while not self._stop.is_set():
+            deadline = start + (self.step + 1) * period
+            remaining = deadline - time.perf_counter_ns()
+            if remaining > 0:
+                self._stop.wait(remaining / 1e9)  # rate keeping, not synchronisation
+            now = time.perf_counter_ns()
+            if now - deadline > late:
+                self.counts["late"] += 1
+            self.periods_ns.append(now - previous)
+            previous = now
+            held = self.command
+            if held is None or held[0] != self._t_ns():
+                self.counts["stale"] += 1  # no answer to state n yet: hold the last one
+            drive = held[1] if held is not None else ZERO3
+            if not self._advance(drive, self.disturbance or ZERO3):
+                return
+
+    # ---- start, watchdog, end ---------------------------------------------------------------
+    def _peers_missing(self) -> str | None:
+        need = self.run.min_subscribers
+        if self.pub_state.get_subscription_count() < need:
+            return f"{need} subscriber(s) on /joint_states"
+        if self.run.sync == "lockstep" and need > 0:
+            if self.sub_command.get_publisher_count() < 1:
+                return "a publisher on /joint_commands"
+            if self.sub_disturbance is not None and self.sub_disturbance.get_publisher_count() < 1:
+                return "a publisher on /disturbance"
+        return None
+
+    def _on_timer(self) -> None:
+        if self.done.done():
+            return
+        now = time.monotonic()
+        if self._started_wall is None:
+            missing = self._peers_missing()
+            if missing is None:
+                self._start()
+            elif now - self._created > self.run.start_timeout:
+                self._finish(EXIT_FAILURE, f"no peers after {self.run.start_timeout} s: "
+                             f"waiting for {missing}")
+            return
+        if self.run.sync != "lockstep":
+            return
+        waited = now - self._last_progress
+        if waited > self.run.command_timeout:
+            topics = []
+            if self.command is None:
+                topics.append("/joint_commands")
+            if self.run.use_disturbance and self.disturbance is None:
+                topics.append("/disturbance")
+            self._finish(EXIT_FAILURE, (
+                f"no {' and '.join(topics)} stamped t={self.step * self.run.dt:.3f} s "
+                f"for step {self.step} within command_timeout={self.run.command_timeout} s"))
+        elif waited > self.run.resend_period * (self.counts["waits"] + 1):
+            self.counts["waits"] += 1
+            self.counts["resends"] += 1
+            self._publish_state()  # an answer may have been lost before discovery completed
+
+    def _start(self) -> None:
+        self._started_wall = time.monotonic()
+        self._last_progress = self._started_wall
+        self.get_logger().info(f"plant: peers present, starting ({self.run.sync})")
+        self._publish_state()
+        if self.run.sync == "realtime":
+            self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
+            self._thread.start()
+
+    def _finish(self, code: int, message: str | None) -> None:
+        with self._lock:
+            if self.done.done():
+                return
+            self._stop.set()
+            wall = time.monotonic() - (self._started_wall or time.monotonic())
+            sim = self.step * self.run.dt
+            c = self.counts
+            summary = (f"{self.step} steps, {sim:.3f} s simulated in {wall:.3f} s wall "
+                       f"({sim / wall if wall > 0 else float('inf'):.2f}x real time); "
+                       f"refused {c['refused']}, stale {c['stale']}, resends {c['resends']}, "
+                       f"saturated {c['saturated']}")
+            if self.run.sync == "realtime" and self.periods_ns:
+                periods = np.array(self.periods_ns[1:] or self.periods_ns) / 1e6
+                summary += (f", periods median {np.median(periods):.3f} ms, "
+                            f"p99 {np.percentile(periods, 99):.3f} ms, late {c['late']}")
+            if message is None:
+                self.get_logger().info(f"plant: done: {summary}")
+            else:
+                self.get_logger().error(f"plant: {message} ({summary})")
+            self.failure = message
+            self.done.set_result(code)
+
+    def shutdown_hook(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        for pub in (self.pub_state, self.pub_friction):
+            pub.wait_for_all_acked(Duration(seconds=2))
+
+
+def main(args=None):
+    raise SystemExit(run_node(PlantNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,153 @@
+"""plant_node in lockstep and realtime, and its answers to bad input."""
+
+import math
+import time
+
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rostest_util import run_module, spinning, wait_until
+from sensor_msgs.msg import JointState
+
+from pkg_plant.params import JOINT_NAMES, PlantConfig
+from pkg_plant.plant_node import PlantNode
+from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
+from pkg_plant.stepper import PlantState, PlantStepper
+
+
+def pd_law(q, qd):
+    """A deterministic answer: PD towards (0.5, -0.2, 0) plus gravity-ish offsets."""
+    return (-400 * (q[0] - 0.5) - 80 * qd[0] - 100, -300 * (q[1] + 0.2) - 60 * qd[1] - 100,
+            -50 * q[2] - 20 * qd[2])
+
+
+class Responder(Node):
+    """Answers every /joint_states with /joint_commands (same stamp); records the states."""
+
+    def __init__(self, context, law=pd_law, names=JOINT_NAMES):
+        super().__init__("responder", context=context)
+        self.states = []
+        self.law, self.names = law, names
+        self.pub = self.create_publisher(JointState, "/joint_commands", graph_qos())
+        self.create_subscription(JointState, "/joint_states", self.on_state, graph_qos())
+
+    def on_state(self, msg):
+        self.states.append(msg)
+        if self.law is not None:
+            effort = self.law(msg.position, msg.velocity)
+            self.pub.publish(joint_state(stamp_to_ns(msg.header.stamp), self.names, (), (),
+                                         effort))
+
+
+def plant(context, **params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return PlantNode(context=context, parameter_overrides=overrides)
+
+
+@pytest.mark.parametrize("friction", [False, True])
+def test_lockstep_states_equal_the_pure_stepper_bit_for_bit(ros_context, friction):
+    node = plant(ros_context, duration=0.3, friction=friction)
+    responder = Responder(ros_context)
+    with spinning(ros_context, node, responder):
+        wait_until(node.done.done, 30, "the plant to finish")
+        assert node.done.result() == 0
+        wait_until(lambda: len(responder.states) >= 300, 5, "all states")
+    states = responder.states
+    assert len(states) == 300
+    stamps = [stamp_to_ns(m.header.stamp) for m in states]
+    assert stamps == [n * 1_000_000 for n in range(300)]
+    stepper = PlantStepper(PlantConfig(friction_enabled=friction))
+    s = PlantState.make((0.6, -0.4, 0.0))
+    for msg in states:
+        assert tuple(msg.position) == s.q and tuple(msg.velocity) == s.qd
+        assert tuple(msg.name) == JOINT_NAMES
+        s = stepper.step(s, pd_law(s.q, s.qd), (0, 0, 0), 1e-3).state
+    assert node.counts["refused"] == 0
+
+
+def test_realtime_runs_at_the_wall_clock_rate(ros_context):
+    node = plant(ros_context, duration=0.5, sync="realtime")
+    responder = Responder(ros_context)
+    with spinning(ros_context, node, responder):
+        wait_until(lambda: node._started_wall is not None, 30, "the plant to start")
+        started = time.monotonic()
+        wait_until(node.done.done, 30, "the plant to finish")
+        wall = time.monotonic() - started
+    assert node.done.result() == 0
+    stamps = [stamp_to_ns(m.header.stamp) for m in responder.states]
+    assert stamps == [n * 1_000_000 for n in range(len(stamps))]
+    assert len(stamps) >= 495  # a few final messages may still be in flight
+    assert wall >= 0.49  # paced by the wall clock, not as fast as possible
+    # zero-order hold: the effort published with state n+1 is the command held at that step
+    assert any(any(e != 0.0 for e in m.effort) for m in responder.states)
+
+
+BAD_COMMANDS = {
+    "nan": dict(effort=(math.nan, 0.0, 0.0)),
+    "inf": dict(effort=(0.0, math.inf, 0.0)),
+    "short": dict(effort=(0.0, 0.0)),
+    "unknown names": dict(names=("a", "b", "c")),
+    "reordered names": dict(names=("cart", "pendulum_1", "pendulum_2")),
+}
+
+
+@pytest.mark.parametrize("case", BAD_COMMANDS)
+def test_lockstep_refuses_bad_commands_and_keeps_waiting(ros_context, case):
+    node = plant(ros_context, duration=0.01)
+    watcher = Responder(ros_context, law=None)
+    with spinning(ros_context, node, watcher):
+        wait_until(lambda: watcher.states, 30, "state 0")
+        bad = {"names": JOINT_NAMES, "effort": (0.0, 0.0, 0.0), **BAD_COMMANDS[case]}
+        watcher.pub.publish(joint_state(0, bad["names"], (), (), bad["effort"]))
+        wait_until(lambda: node.counts["refused"] >= 1, 10, "the refusal")
+        assert node.step == 0 and not node.done.done()
+        watcher.pub.publish(joint_state(0, JOINT_NAMES, (), (), (0.0, 0.0, 0.0)))
+        wait_until(lambda: node.step == 1, 10, "a step with the valid command")
+
+
+def test_live_parameter_changes_are_validated(ros_context):
+    node = plant(ros_context, duration=0.01)
+    result = node.set_parameters([Parameter("effort_limit", value=-1.0)])[0]
+    assert not result.successful and "effort_limit" in result.reason
+    result = node.set_parameters([Parameter("model", value="lagrangian")])[0]
+    assert not result.successful and "fixed for the run" in result.reason
+    assert node.set_parameters([Parameter("effort_limit", value=50.0)])[0].successful
+    assert node.run.effort_limit == 50.0
+    node.destroy_node()
+
+
+@pytest.mark.parametrize("arg, name", [
+    ("M:=-1.0", "M"), ("L2:=0.0", "L2"), ("dt:=0.0", "dt"), ("model:=newton", "model"),
+    ("sync:=sometimes", "sync"), ("initial_state.q:=[1.0,2.0]", "initial_state.q"),
+    ("lugre.sigma0:=[10.0,-1.0,30.0]", "sigma0"),
+])
+def test_bad_parameter_exits_2_with_a_message(ros_domain, arg, name):
+    proc = run_module("pkg_plant.plant_node", "-p", arg, timeout=30)
+    assert proc.returncode == 2, proc.stderr
+    assert name in proc.stderr and "Traceback" not in proc.stderr
+    assert "must be" in proc.stderr
+
+
+def test_lockstep_timeout_names_the_topic_and_step(ros_context):
+    node = plant(ros_context, duration=1.0, command_timeout=0.3)
+    silent = Responder(ros_context, law=None)  # subscribes and has a publisher, never answers
+    with spinning(ros_context, node, silent):
+        wait_until(node.done.done, 30, "the plant to give up")
+    assert node.done.result() == 1
+    assert "/joint_commands" in node.failure and "step 0" in node.failure
+
+
+def test_lockstep_timeout_exit_code_and_message(ros_domain):
+    # No peer at all: the start gate gives up and says what it waited for.
+    proc = run_module("pkg_plant.plant_node", "-p", "start_timeout:=0.3", timeout=30)
+    assert proc.returncode == 1
+    assert "/joint_states" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_state_leaving_its_bounds_stops_the_run(ros_context):
+    node = plant(ros_context, duration=1.0, max_velocity=0.5)
+    pusher = Responder(ros_context, law=lambda q, qd: (5000.0, 0.0, 0.0))
+    with spinning(ros_context, node, pusher):
+        wait_until(node.done.done, 30, "the plant to stop")
+    assert node.done.result() == 1
+    assert node.step < 1000 and "left its bounds" in node.failure

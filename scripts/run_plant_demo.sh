@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Plant demo: the pendulum swings freely (no controller) in realtime mode for a few seconds and
+# the plant prints its summary. Usage: scripts/run_plant_demo.sh [DURATION_S]
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$ROOT/scripts/setup_env.sh"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 200) + 1 ))}"
+exec python -m pkg_plant.plant_node --ros-args -p sync:=realtime -p min_subscribers:=0 \
+  -p duration:="${1:-3.0}" -p friction:=true

@@ -1,0 +1,63 @@
+"""Test helpers: an executor spun in a thread with bounded waits, and node subprocesses."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+from rclpy.executors import SingleThreadedExecutor
+
+
+@contextmanager
+def spinning(context, *nodes):
+    """Spin ``nodes`` in a background thread; destroy them and join on exit."""
+    executor = SingleThreadedExecutor(context=context)
+    for node in nodes:
+        executor.add_node(node)
+    stop = threading.Event()
+
+    def spin():
+        while not stop.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+
+    thread = threading.Thread(target=spin, daemon=True)
+    thread.start()
+    try:
+        yield executor
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        for node in nodes:
+            node.destroy_node()
+        executor.shutdown(timeout_sec=1)
+
+
+def wait_until(predicate, timeout: float, what: str) -> None:
+    """Poll ``predicate`` (cheap, no side effects) until true; fail after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    event = threading.Event()
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        event.wait(0.01)
+
+
+def run_module(module: str, *ros_args: str, timeout: float = 60, env=None):
+    """Run ``python -m module --ros-args ...`` to completion; returns CompletedProcess."""
+    cmd = [sys.executable, "-m", module]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **(env or {})})
+
+
+def start_module(module: str, *ros_args: str, env=None) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", module]
+    if ros_args:
+        cmd += ["--ros-args", *ros_args]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, **(env or {})})
