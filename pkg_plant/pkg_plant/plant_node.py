@@ -45,7 +45,7 @@ from .ros_io import (
     run_node,
     stamp_to_ns,
 )
-from .stepper import ZERO3, PlantState, PlantStepper
+from .stepper import ZERO3, PlantState, PlantStepper, saturate
 
 SYNC_MODES = ("lockstep", "realtime")
 LUGRE_FIELDS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction", "stribeck_velocity")
@@ -228,10 +228,8 @@ class PlantNode(Node):
 
     # ---- stepping ----------------------------------------------------------------------
     def _saturate(self, effort):
-        limit = self.run.effort_limit
-        clipped = tuple(min(limit, max(-limit, v)) for v in effort)
-        if clipped != tuple(effort):
-            self.counts["saturated"] += 1
+        clipped, was_clipped = saturate(effort, self.run.effort_limit)
+        self.counts["saturated"] += was_clipped
         return clipped
 
     def _publish_state(self) -> None:

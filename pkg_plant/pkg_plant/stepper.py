@@ -85,3 +85,9 @@ class PlantStepper:
             (z[0] + dt * rates[0], z[1] + dt * rates[1], z[2] + dt * rates[2]),
         )
         return StepResult(nxt, forces, qdd)
+
+
+def saturate(drive, limit: float) -> tuple[tuple[float, float, float], bool]:
+    """The drive clipped to ±limit per axle, and whether it had to be clipped."""
+    clipped = tuple(min(limit, max(-limit, float(v))) for v in drive)
+    return clipped, clipped != tuple(drive)

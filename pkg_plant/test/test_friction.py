@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from pkg_plant.friction import bristle_rate, friction_force
 from pkg_plant.params import PAPER_FRICTION
 

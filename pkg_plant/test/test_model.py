@@ -4,9 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from pkg_plant.params import PlantParams
 
 from pkg_plant import model
-from pkg_plant.params import PlantParams
 
 P = PlantParams()
 RNG = np.random.default_rng(7)

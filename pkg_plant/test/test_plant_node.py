@@ -4,15 +4,14 @@ import math
 import time
 
 import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rostest_util import run_module, spinning, wait_until
-from sensor_msgs.msg import JointState
-
 from pkg_plant.params import JOINT_NAMES, PlantConfig
 from pkg_plant.plant_node import PlantNode
 from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
 from pkg_plant.stepper import PlantState, PlantStepper
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rostest_util import run_module, spinning, wait_until
+from sensor_msgs.msg import JointState
 
 
 def pd_law(q, qd):

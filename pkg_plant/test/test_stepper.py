@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from pkg_plant.params import PlantConfig
 from pkg_plant.stepper import PlantState, PlantStepper
 

@@ -1,0 +1,154 @@
+"""The FPT/SVD adaptive controller (sections 2 and 4).
+
+Per control step n, with the measured (q, q̇) at t_n:
+
+    q̈^d_n  = q̈^N - D(q̇ - q̇^N) - P(q - q^N) - (I/2) ∫ (q - q^N) dt           (16)
+             P = 3Λ², I = Λ³, D = 3Λ (the (Λ + d/dt)³ prescription, I/2 as printed)
+    q̈_r    = (q̇_n - q̇_{n-1}) / dt       realised response to the last input x_{n-1}
+    ξ_n    = ‖q̈^d_n - q̈_r‖
+    λ_n    = (1 + ε1) + (ε2 - 1 - ε1) s ξ_n / (1 + s ξ_n)                  regulating factor
+    q̈^d*_n = (1 - λ_n) q̈_r + λ_n q̈^d_n
+    c_l    = u^(l)ᵀ (q̈^d*_n - q̈_r)                                                     (9)
+    α_n    = K_n D_min / (√3 max_l |c_l|),  K_n = K [0.6 + 0.4 · 100 / (n + 100)]
+    buf_n  = β buf_{n-1} + α_n,  α used = (1 - β) buf_n                   forgetting buffer
+    x_n    = x_{n-1} + α Σ_l D_ll⁻¹ c_l v^(l)                                         (6), (8)
+    Q_n    = 10 x_n + 10                                     the affine model in the loop
+
+U, D, V come from :class:`SvdGrid` (10·Ĥ⁻¹ on the grid, computed once). The buffer starts at
+α_0 / (1 - β) so that the first step uses α_0. When x leaves ``x_limit`` or turns non-finite,
+or Q needs clipping to ``effort_limit``, the law is out of its region of convergence: it
+reports ``out_of_region`` = 1, restarts the iteration from x = q̈^d and keeps Q finite and
+within the limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from pkg_plant.params import (
+    ParameterError,
+    PlantParams,
+    require_choice,
+    require_nonnegative,
+    require_positive,
+)
+
+from .law import LawOutput
+from .svd_grid import PAPER_GRID, SvdGrid
+from .trajectory import NominalTrajectory
+
+# 'refresh_first': buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (the default; see README).
+# 'use_first': α = (1-β) buf_n, then buf_{n+1} = β buf_n + α_n, the literal order of the text;
+# it applies the α of the previous step to the current c, so the step is no longer bounded by K.
+BUFFER_ORDERS = ("refresh_first", "use_first")
+
+
+@dataclass(frozen=True)
+class FptSvdGains:
+    K: float = 20.0  # maximal step length in the x space [rad/s² | m/s²]
+    lam: float = 10.0  # Λ of the kinematic prescription [1/s]
+    beta: float = 0.2  # forgetting factor of the α buffer
+    epsilon1: float = 0.05  # λ_n limit for small steps
+    epsilon2: float = 1e-5  # λ_n limit for large steps
+    shape: float = 0.5  # s, shape factor of λ_n [s²/rad]
+    model_gain: float = 10.0  # affine model Q = gain·x + offset [kg | kg·m²]
+    model_offset: float = 10.0  # [N | N·m]
+    rbf_width: float = 4.0  # RBF weights exp(-width·|q - q_ij|²) [1/rad²]
+    x_limit: float = 1.0e4  # |x| beyond this: out of the region of convergence
+    effort_limit: float = 1.0e5  # |Q| per axle [N·m | N]
+    buffer_order: str = "refresh_first"  # α buffer: 'refresh_first' | 'use_first'
+
+    def validate(self, prefix: str = "fpt_svd.") -> FptSvdGains:
+        for name in ("K", "lam", "model_gain", "rbf_width", "x_limit", "effort_limit",
+                     "shape", "epsilon2"):
+            require_positive(prefix + ("lambda" if name == "lam" else name), getattr(self, name))
+        require_nonnegative(prefix + "epsilon1", self.epsilon1)
+        require_choice(prefix + "buffer_order", self.buffer_order, BUFFER_ORDERS)
+        if not 0.0 <= self.beta < 1.0:
+            raise ParameterError(prefix + "beta", self.beta, "must be in [0, 1)")
+        if not math.isfinite(self.model_offset):
+            raise ParameterError(prefix + "model_offset", self.model_offset, "must be finite")
+        return self
+
+
+@dataclass(frozen=True)
+class FptSvdConfig:
+    estimate: PlantParams = field(default_factory=PlantParams)  # for the SVD grid only
+    gains: FptSvdGains = field(default_factory=FptSvdGains)
+    trajectory: NominalTrajectory = field(default_factory=NominalTrajectory)
+    grid: tuple = PAPER_GRID
+
+    def validate(self) -> FptSvdConfig:
+        self.estimate.validate("model.")
+        self.gains.validate()
+        self.trajectory.validate()
+        return self
+
+
+class FptSvd:
+    name = "fpt_svd"
+
+    def __init__(self, config: FptSvdConfig):
+        self.config = config.validate()
+        g = config.gains
+        self.svd = SvdGrid(config.estimate, g.model_gain, config.grid, g.rbf_width)
+        self.P, self.I, self.D = 3 * g.lam**2, g.lam**3, 3 * g.lam
+        self.reset(0.0, None, None)
+
+    def reset(self, t: float, q, qd) -> None:
+        self.step_index = 0
+        self.integral = np.zeros(3)
+        self.prev_qd = None
+        self.x = None
+        self.buffer = None
+        self.out_of_region_count = 0
+
+    def update(self, t: float, dt: float, q, qd) -> LawOutput:
+        g = self.config.gains
+        qn, qdn, qddn = self.config.trajectory.sample(t)
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        e = q - qn
+        desired = np.asarray(qddn) - self.D * (qd - qdn) - self.P * e - \
+            0.5 * self.I * self.integral  # (16)
+        self.integral = self.integral + dt * e
+        n = self.step_index
+        k_n = g.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
+        alpha_raw = alpha = xi = float("nan")
+        lam = 1.0
+        if self.prev_qd is None:  # no response observed yet: start from the desired value
+            self.x, target = desired.copy(), desired
+        else:
+            realised = (qd - self.prev_qd) / dt
+            xi = float(np.linalg.norm(desired - realised))
+            lam = (1 + g.epsilon1) + (g.epsilon2 - 1 - g.epsilon1) * g.shape * xi / (
+                1 + g.shape * xi)
+            target = (1 - lam) * realised + lam * desired
+            u, d, v = self.svd.blend(q[0], q[1])
+            c = u.T @ (target - realised)
+            cmax = float(np.abs(c).max())
+            alpha_raw = k_n * float(d.min()) / (math.sqrt(3.0) * cmax) if cmax > 0 else 0.0
+            if self.buffer is None:
+                self.buffer = alpha_raw / (1 - g.beta)
+            if g.buffer_order == "refresh_first":
+                self.buffer = g.beta * self.buffer + alpha_raw
+                alpha = (1 - g.beta) * self.buffer
+            else:
+                alpha = (1 - g.beta) * self.buffer
+                self.buffer = g.beta * self.buffer + alpha_raw
+            self.x = self.x + alpha * (v @ (c / d))
+        self.prev_qd = qd
+        self.step_index += 1
+        out = not np.all(np.isfinite(self.x)) or float(np.abs(self.x).max()) > g.x_limit
+        if out:
+            self.x = desired.copy()  # restart the iteration from the prescription
+        effort = g.model_gain * self.x + g.model_offset
+        if float(np.abs(effort).max()) > g.effort_limit:
+            out = True
+            effort = np.clip(effort, -g.effort_limit, g.effort_limit)
+        self.out_of_region_count += int(out)
+        internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lam, "K_n": k_n,
+                     "xi": xi, "deformed_1": self.x[0], "deformed_2": self.x[1],
+                     "deformed_3": self.x[2], "out_of_region": float(out)}
+        return LawOutput(effort, qn, qdn, target, internals)

@@ -1,0 +1,31 @@
+"""The protocol every control law follows, and the output it returns.
+
+A law is a plain object: time and the period are arguments (as in ros2_control's
+``update(time, period)``), never read from a clock inside the law.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class LawOutput:
+    effort: np.ndarray  # Q_n, generalized forces [N·m, N·m, N]
+    q_nominal: tuple  # q^N(t_n)
+    qd_nominal: tuple  # q̇^N(t_n)
+    qdd_demand: np.ndarray  # the acceleration the law asked for (v̇ or q̈^{d*})
+    internals: dict  # name -> float, the law's internal variables at t_n
+
+
+class ControlLaw(Protocol):
+    name: str
+
+    def reset(self, t: float, q, qd) -> None:
+        """Start (or restart) from the measured state at time t."""
+
+    def update(self, t: float, dt: float, q, qd) -> LawOutput:
+        """Q_n for the measured state (q, q̇) at t_n; dt = t_n - t_{n-1} [s]."""

@@ -1,0 +1,74 @@
+"""SVD of the rough Jacobian ∂f/∂x = 10·Ĥ⁻¹ on a grid, blended with radial basis weights.
+
+Section 3: the SVD is taken once, before the control starts, at the 5 x 5 points
+q1, q2 ∈ {-π, -π/2, 0, π/2, π}; in the loop U, D, V are the weighted sums with the normalised
+weights d_ij = exp(-4((q1 - q1_ij)² + (q2 - q2_ij)²)).
+
+An SVD is defined only up to the order and the signs of its singular pairs. Blending raw
+decompositions can add u and -u, cancelling the vector; so the pairs are aligned first, each
+grid point to an already aligned neighbour (order by the best overlap, then signs).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import deque
+
+import numpy as np
+from pkg_plant.params import PlantParams
+
+from pkg_plant import model
+
+PAPER_GRID = (-math.pi, -math.pi / 2, 0.0, math.pi / 2, math.pi)
+PERMUTATIONS = [list(p) for p in itertools.permutations(range(3))]
+
+
+def _align(reference_u, u, d, v):
+    """Reorder and re-sign the singular triplets (u, d, v) to follow ``reference_u``."""
+    best = max(PERMUTATIONS, key=lambda p: np.abs(np.sum(reference_u * u[:, p], axis=0)).sum())
+    u, d, v = u[:, best], d[best], v[:, best]
+    signs = np.where(np.sum(reference_u * u, axis=0) < 0, -1.0, 1.0)
+    return u * signs, d, v * signs  # u_k d_k v_kᵀ is unchanged by flipping both
+
+
+class SvdGrid:
+    def __init__(self, estimate: PlantParams, gain: float = 10.0, grid=PAPER_GRID,
+                 width: float = 4.0, align: bool = True):
+        self.points = np.array([(a, b) for a in grid for b in grid])
+        self.width = width
+        n = len(grid)
+        us, ds, vs = [], [], []
+        for q1, q2 in self.points:
+            jac = gain * np.linalg.inv(model.inertia((q1, q2, 0.0), estimate))
+            u, d, vt = np.linalg.svd(jac)
+            us.append(u)
+            ds.append(d)
+            vs.append(vt.T)
+        self.u, self.d, self.v = np.array(us), np.array(ds), np.array(vs)
+        if align:
+            self._align_grid(n)
+
+    def _align_grid(self, n: int) -> None:
+        start = int(np.argmin(np.sum(self.points**2, axis=1)))  # the point nearest (0, 0)
+        done, queue = {start}, deque([start])
+        while queue:
+            i = queue.popleft()
+            r, c = divmod(i, n)
+            for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                j = rr * n + cc
+                if 0 <= rr < n and 0 <= cc < n and j not in done:
+                    self.u[j], self.d[j], self.v[j] = _align(
+                        self.u[i], self.u[j], self.d[j], self.v[j])
+                    done.add(j)
+                    queue.append(j)
+
+    def weights(self, q1: float, q2: float) -> np.ndarray:
+        dist2 = (q1 - self.points[:, 0]) ** 2 + (q2 - self.points[:, 1]) ** 2
+        w = np.exp(-self.width * dist2)
+        return w / w.sum()
+
+    def blend(self, q1: float, q2: float):
+        """(U, D, V) at (q1, q2): the weighted averages of the grid's aligned factors."""
+        w = self.weights(q1, q2)
+        return (np.tensordot(w, self.u, 1), w @ self.d, np.tensordot(w, self.v, 1))

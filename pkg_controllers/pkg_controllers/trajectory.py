@@ -1,0 +1,38 @@
+"""The nominal trajectory q^N(t). The paper does not give its own; DESIGN fixes this one:
+
+    q1N = 0.6 + 0.5 sin(1.3 t) rad,  q2N = -0.4 + 0.7 sin(0.8 t) rad,  q3N = 0 m
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pkg_plant.params import ParameterError, require_vector
+
+
+@dataclass(frozen=True)
+class NominalTrajectory:
+    """q^N_i(t) = offset_i + amplitude_i sin(omega_i t + phase_i), per joint."""
+
+    offset: tuple[float, float, float] = (0.6, -0.4, 0.0)  # [rad, rad, m]
+    amplitude: tuple[float, float, float] = (0.5, 0.7, 0.0)  # [rad, rad, m]
+    omega: tuple[float, float, float] = (1.3, 0.8, 0.0)  # angular frequency [rad/s]
+    phase: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [rad]
+
+    def validate(self, prefix: str = "trajectory.") -> NominalTrajectory:
+        for name in ("offset", "amplitude", "omega", "phase"):
+            require_vector(prefix + name, getattr(self, name))
+        if any(w < 0 for w in self.omega):
+            raise ParameterError(prefix + "omega", self.omega, "frequencies must be >= 0")
+        return self
+
+    def sample(self, t: float):
+        """(q^N, q̇^N, q̈^N) at time t [s], each a tuple of three floats."""
+        q, qd, qdd = [], [], []
+        for c, a, w, ph in zip(self.offset, self.amplitude, self.omega, self.phase):
+            s, co = math.sin(w * t + ph), math.cos(w * t + ph)
+            q.append(c + a * s)
+            qd.append(a * w * co)
+            qdd.append(-a * w * w * s)
+        return tuple(q), tuple(qd), tuple(qdd)
