@@ -9,7 +9,11 @@ import threading
 import time
 from contextlib import contextmanager
 
+from pkg_plant.params import JOINT_NAMES
+from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 
 @contextmanager
@@ -61,3 +65,27 @@ def start_module(module: str, *ros_args: str, env=None) -> subprocess.Popen:
         cmd += ["--ros-args", *ros_args]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, **(env or {})})
+
+
+def pd_law(q, qd):
+    """A deterministic answer: PD towards (0.5, -0.2, 0) plus gravity-ish offsets."""
+    return (-400 * (q[0] - 0.5) - 80 * qd[0] - 100, -300 * (q[1] + 0.2) - 60 * qd[1] - 100,
+            -50 * q[2] - 20 * qd[2])
+
+
+class Responder(Node):
+    """Answers every /joint_states with /joint_commands (same stamp); records the states."""
+
+    def __init__(self, context, law=pd_law, names=JOINT_NAMES):
+        super().__init__("responder", context=context)
+        self.states = []
+        self.law, self.names = law, names
+        self.pub = self.create_publisher(JointState, "/joint_commands", graph_qos())
+        self.create_subscription(JointState, "/joint_states", self.on_state, graph_qos())
+
+    def on_state(self, msg):
+        self.states.append(msg)
+        if self.law is not None:
+            effort = self.law(msg.position, msg.velocity)
+            self.pub.publish(joint_state(stamp_to_ns(msg.header.stamp), self.names, (), (),
+                                         effort))

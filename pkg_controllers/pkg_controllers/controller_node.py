@@ -9,9 +9,6 @@ from __future__ import annotations
 
 import math
 
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
-
 from pkg_plant.params import JOINT_NAMES, ParameterError, PlantParams, require_positive
 from pkg_plant.ros_io import (
     EXIT_OK,
@@ -24,9 +21,11 @@ from pkg_plant.ros_io import (
     run_node,
     stamp_to_ns,
 )
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
 
 from .fpt_svd import FptSvdGains
-from .laws import LAWS, ControllerConfig, make_law
+from .laws import ControllerConfig, make_law
 from .slotine_li import SlotineLiGains
 from .trajectory import NominalTrajectory
 

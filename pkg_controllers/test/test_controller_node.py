@@ -4,11 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rostest_util import run_module, spinning, wait_until
-from sensor_msgs.msg import JointState
-
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.controller_node import ControllerNode
 from pkg_controllers.laws import ControllerConfig, make_law
@@ -16,6 +11,10 @@ from pkg_plant.params import JOINT_NAMES, ROUGH_MODEL, PlantConfig
 from pkg_plant.plant_node import PlantNode
 from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
 from pkg_plant.stepper import PlantState, PlantStepper
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rostest_util import run_module, spinning, wait_until
+from sensor_msgs.msg import JointState
 
 ROUGH = {"model.M": 2.5, "model.m1": 2.4, "model.m2": 1.2}
 

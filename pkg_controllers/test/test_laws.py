@@ -5,7 +5,6 @@ from functools import cache
 
 import numpy as np
 import pytest
-
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.fpt_svd import FptSvdGains
 from pkg_controllers.laws import ControllerConfig, make_law

@@ -1,10 +1,10 @@
 """The SVD grid: aligned factors reproduce 10·Ĥ⁻¹, and blending never cancels a vector."""
 
 import numpy as np
-
 from pkg_controllers.svd_grid import SvdGrid
-from pkg_plant import model
 from pkg_plant.params import ROUGH_MODEL
+
+from pkg_plant import model
 
 FINE = np.linspace(-np.pi, np.pi, 61)
 

@@ -1,0 +1,1 @@
+"""External generalized forces on each axle, unknown to the controllers (Fig. 7)."""

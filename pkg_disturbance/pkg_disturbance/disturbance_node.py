@@ -1,0 +1,101 @@
+"""disturbance_node: external generalized forces for the plant (``/disturbance``).
+
+``sync:=lockstep`` (default): answers every ``/joint_states`` with ``/disturbance`` stamped the
+same. ``sync:=realtime``: publishes for each ``/clock`` tick of the plant.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pkg_plant.params import JOINT_NAMES, ParameterError, require_choice
+from pkg_plant.ros_io import (
+    declare,
+    graph_qos,
+    joint_state,
+    refuse,
+    run_node,
+    stamp_to_ns,
+)
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from .profiles import DisturbanceConfig, make_profile
+
+SYNC_MODES = ("lockstep", "realtime")
+
+
+def defaults() -> dict:
+    c = DisturbanceConfig()
+    values = {k: list(v) if isinstance(v, tuple) else v
+              for k, v in ((k, getattr(c, k)) for k in DisturbanceConfig.__dataclass_fields__)}
+    values["sync"] = "lockstep"
+    return values
+
+
+def configure(values: dict) -> DisturbanceConfig:
+    require_choice("sync", values["sync"], SYNC_MODES)
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()
+              if k in DisturbanceConfig.__dataclass_fields__}
+    return DisturbanceConfig(**fields).validate()
+
+
+def load_replay(path: str):
+    """The /disturbance of a recorded bag as a function of t (zero-order hold)."""
+    from pkg_mcap.reader import BagError, read_bag  # only the replay profile needs pkg_mcap
+
+    try:
+        bag = read_bag(path, topics=["/disturbance"])
+    except BagError as err:
+        raise ParameterError("bag", path, str(err)) from None
+    series = bag.topics.get("/disturbance")
+    if series is None or len(series.t) == 0:
+        raise ParameterError("bag", path, "the bag has no /disturbance messages")
+    t, effort = series.t, series.field("effort")
+
+    def replay(time: float) -> tuple:
+        i = int(np.searchsorted(t, time + 1e-12, side="right")) - 1
+        return tuple(float(v) for v in effort[i]) if i >= 0 else (0.0, 0.0, 0.0)
+
+    return replay
+
+
+class DisturbanceNode(Node):
+    NODE_NAME = "disturbance"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self._values = declare(self, defaults())
+        self.config = configure(self._values)
+        replay = load_replay(self.config.bag) if self.config.profile == "replay" else None
+        self.profile = make_profile(self.config, np.random.default_rng(self.config.seed),
+                                    replay)
+        self.add_on_set_parameters_callback(
+            lambda params: refuse("disturbance parameters are fixed for the run; restart"))
+        self.published = 0
+        self.pub = self.create_publisher(JointState, "/disturbance",
+                                         graph_qos(transient_local=True))
+        if self._values["sync"] == "lockstep":
+            self.create_subscription(JointState, "/joint_states", self._on_state, graph_qos())
+        else:
+            self.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self.get_logger().info(f"disturbance: profile={self.config.profile} "
+                               f"sync={self._values['sync']}")
+
+    def _publish(self, stamp_ns: int) -> None:
+        self.pub.publish(joint_state(stamp_ns, JOINT_NAMES, (), (), self.profile(stamp_ns / 1e9)))
+        self.published += 1
+
+    def _on_state(self, msg: JointState) -> None:
+        self._publish(stamp_to_ns(msg.header.stamp))
+
+    def _on_clock(self, msg: Clock) -> None:
+        self._publish(stamp_to_ns(msg.clock))
+
+
+def main(args=None):
+    raise SystemExit(run_node(DisturbanceNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,72 @@
+"""Set parameters of a running node, as ``ros2 param set`` would (there is no ros2 CLI here).
+
+    python -m pkg_plant.param_client NODE NAME:=VALUE [NAME:=VALUE ...] [--timeout S]
+
+VALUE is read as YAML (``fpt_svd``, ``20.0``, ``[1.0, 2.0, 3.0]``, ``true``). Exits 0 when
+every change was accepted, 1 with the node's reason when one was refused, 3 when the node did
+not answer.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import rclpy
+import yaml
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+
+from .ros_io import set_default_environment
+
+
+def parse_assignment(text: str) -> Parameter:
+    if ":=" not in text:
+        raise argparse.ArgumentTypeError(f"'{text}' is not NAME:=VALUE")
+    name, raw = text.split(":=", 1)
+    value = yaml.safe_load(raw)
+    if isinstance(value, list) and value and all(isinstance(v, (int, float)) for v in value) \
+            and any(isinstance(v, float) for v in value):
+        value = [float(v) for v in value]
+    return Parameter(name, value=value)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("node", help="node name, e.g. controller")
+    parser.add_argument("assignments", nargs="+", type=parse_assignment, metavar="NAME:=VALUE")
+    parser.add_argument("--timeout", type=float, default=10.0)
+    args = parser.parse_args(argv)
+    set_default_environment()
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("param_client", context=context)
+    try:
+        service = f"/{args.node.lstrip('/')}/set_parameters"
+        client = node.create_client(SetParameters, service)
+        if not client.wait_for_service(timeout_sec=args.timeout):
+            print(f"error: no node answers {service} within {args.timeout} s", file=sys.stderr)
+            return 3
+        request = SetParameters.Request(parameters=[p.to_parameter_msg()
+                                                    for p in args.assignments])
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=args.timeout)
+        if not future.done():
+            print(f"error: {service} did not answer within {args.timeout} s", file=sys.stderr)
+            return 3
+        code = 0
+        for param, result in zip(args.assignments, future.result().results):
+            if result.successful:
+                print(f"set {args.node} {param.name} = {param.value!r}")
+            else:
+                print(f"refused {args.node} {param.name} = {param.value!r}: {result.reason}",
+                      file=sys.stderr)
+                code = 1
+        return code
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
