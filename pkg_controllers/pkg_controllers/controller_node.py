@@ -21,6 +21,7 @@ from pkg_plant.ros_io import (
     run_node,
     stamp_to_ns,
 )
+from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -167,6 +168,8 @@ class ControllerNode(Node):
         self.pub_internals.publish(joint_state(stamp, names, [1.0, *out.internals.values()]))
 
     def shutdown_hook(self) -> None:
+        for pub in (self.pub_command, self.pub_reference, self.pub_internals):
+            pub.wait_for_all_acked(Duration(seconds=2))  # the recorder has them all
         self.get_logger().info(f"controller: {self.counts}")
 
 

@@ -16,6 +16,7 @@ from pkg_plant.ros_io import (
     run_node,
     stamp_to_ns,
 )
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -91,6 +92,10 @@ class DisturbanceNode(Node):
 
     def _on_clock(self, msg: Clock) -> None:
         self._publish(stamp_to_ns(msg.clock))
+
+    def shutdown_hook(self) -> None:
+        self.pub.wait_for_all_acked(Duration(seconds=2))
+        self.get_logger().info(f"disturbance: {self.published} messages published")
 
 
 def main(args=None):

@@ -1,0 +1,134 @@
+"""A rosbag2 bag folder (metadata.yaml + <name>_0.mcap) written as rosbag2 writes it. No rclpy.
+
+MCAP: profile ``ros2``; one schema per type (``ros2msg``); message encoding ``cdr``; channel
+metadata ``offered_qos_profiles`` (YAML) and ``topic_type_hash``; a ``rosbag2`` metadata
+record; zstd chunks with message indexes, statistics and summary. ``flush()`` closes the open
+chunk, so that a killed recorder loses at most what arrived since the last flush.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from .msgdefs import definition_text, type_hash
+
+ROS_DISTRO = "jazzy"
+INFINITE = {"sec": 9223372036, "nsec": 854775807}
+
+
+def qos_dict(reliable: bool = True, transient_local: bool = False, depth: int = 1000) -> dict:
+    """One offered QoS profile in rosbag2 metadata version 9 form."""
+    return {"history": "keep_last", "depth": depth,
+            "reliability": "reliable" if reliable else "best_effort",
+            "durability": "transient_local" if transient_local else "volatile",
+            "deadline": dict(INFINITE), "lifespan": dict(INFINITE), "liveliness": "automatic",
+            "liveliness_lease_duration": dict(INFINITE),
+            "avoid_ros_namespace_conventions": False}
+
+
+@dataclass
+class _Topic:
+    name: str
+    type: str
+    channel_id: int
+    offered_qos: list = field(default_factory=list)
+    count: int = 0
+
+
+class BagWriter:
+    def __init__(self, folder, stream: io.BufferedIOBase | None = None,
+                 chunk_size: int = 4 * 1024 * 1024, compression: str = "zstd"):
+        """Write into ``folder`` (created; must not hold a bag), or into ``stream`` only."""
+        self.folder = Path(folder) if folder is not None else None
+        if stream is None:
+            if self.folder.exists() and any(self.folder.iterdir()):
+                raise FileExistsError(f"{self.folder} exists and is not empty")
+            self.folder.mkdir(parents=True, exist_ok=True)
+            self.file_name = f"{self.folder.name}_0.mcap"
+            stream = open(self.folder / self.file_name, "wb")  # noqa: SIM115 (closed in close)
+        else:
+            self.file_name = "stream.mcap"
+        self.stream = stream
+        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                 "none": CompressionType.NONE}
+        if compression not in kinds:
+            raise ValueError(f"compression '{compression}' is not one of {', '.join(kinds)}")
+        self.writer = Writer(stream, chunk_size=chunk_size, compression=kinds[compression])
+        self.writer.start(profile="ros2", library="pkg_mcap")
+        self.topics: dict[str, _Topic] = {}
+        self._schemas: dict[str, int] = {}
+        self.start_ns = None
+        self.end_ns = None
+        self.closed = False
+        if self.folder is not None:
+            self._write_metadata()  # a bag folder from the start, even if we are killed
+
+    def add_topic(self, name: str, type_name: str, offered_qos: list | None = None) -> None:
+        if name in self.topics:
+            return
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self.writer.register_schema(
+                type_name, "ros2msg", definition_text(type_name).encode())
+        qos = offered_qos or [qos_dict()]
+        channel = self.writer.register_channel(
+            name, "cdr", self._schemas[type_name],
+            {"offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False),
+             "topic_type_hash": type_hash(type_name)})
+        self.topics[name] = _Topic(name, type_name, channel, qos)
+
+    def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None):
+        t = self.topics[topic]
+        self.writer.add_message(t.channel_id, log_time, data,
+                                publish_time if publish_time is not None else log_time, t.count)
+        t.count += 1
+        self.start_ns = log_time if self.start_ns is None else min(self.start_ns, log_time)
+        self.end_ns = log_time if self.end_ns is None else max(self.end_ns, log_time)
+
+    def flush(self) -> None:
+        self.writer.flush()
+
+    def metadata(self) -> dict:
+        start = self.start_ns or 0
+        duration = (self.end_ns - start) if self.end_ns is not None else 0
+        count = sum(t.count for t in self.topics.values())
+        topics = [{"topic_metadata": {"name": t.name, "type": t.type,
+                                      "serialization_format": "cdr",
+                                      "offered_qos_profiles": t.offered_qos,
+                                      "type_description_hash": type_hash(t.type)},
+                   "message_count": t.count} for t in self.topics.values()]
+        return {"rosbag2_bagfile_information": {
+            "version": 9, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": count, "topics_with_message_count": topics,
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [self.file_name],
+            "files": [{"path": self.file_name,
+                       "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": count}],
+            "custom_data": {}, "ros_distro": ROS_DISTRO}}
+
+    def _write_metadata(self) -> None:
+        tmp = self.folder / "metadata.yaml.tmp"
+        tmp.write_text(yaml.safe_dump(self.metadata(), sort_keys=False))
+        tmp.replace(self.folder / "metadata.yaml")
+
+    def close(self) -> dict:
+        """Finish the MCAP (summary, footer) and write the final metadata.yaml."""
+        if self.closed:
+            return self.metadata()
+        self.closed = True
+        meta = self.metadata()
+        self.writer.add_metadata("rosbag2", {
+            "serialized_metadata": yaml.safe_dump(meta, sort_keys=False),
+            "ROS_DISTRO": ROS_DISTRO})
+        self.writer.finish()
+        if self.folder is not None:
+            self.stream.close()
+            self._write_metadata()
+        return meta

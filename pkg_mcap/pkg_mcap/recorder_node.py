@@ -1,0 +1,151 @@
+"""recorder_node: writes every topic (or ``topics``) of the graph to a rosbag2 MCAP bag.
+
+Raw subscriptions: the CDR bytes go into the file as they arrive, never re-encoded. The graph's
+own topics are subscribed at start-up, before their publishers exist, so nothing is missed;
+others are picked up as they appear. Chunks are closed every ``flush_period`` of wall time, so a
+killed recorder keeps all but the last second. SIGINT/SIGTERM finish the file properly.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from datetime import datetime
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+from pkg_plant.params import ParameterError
+from pkg_plant.ros_io import declare, graph_qos, refuse, run_node
+
+from .bag_writer import BagWriter, qos_dict
+from .cdr import CdrError, stamp_ns
+from .msgdefs import DefinitionError, has_header
+
+# type, transient_local: what the lab's nodes offer (pkg_plant/pkg_controllers/pkg_disturbance)
+GRAPH_TOPICS = {
+    "/joint_states": ("sensor_msgs/msg/JointState", False),
+    "/joint_commands": ("sensor_msgs/msg/JointState", False),
+    "/plant/friction": ("sensor_msgs/msg/JointState", False),
+    "/disturbance": ("sensor_msgs/msg/JointState", True),
+    "/controller/reference": ("sensor_msgs/msg/JointState", True),
+    "/controller/internals": ("sensor_msgs/msg/JointState", True),
+    "/clock": ("rosgraph_msgs/msg/Clock", False),
+}
+SKIPPED = {"/rosout", "/parameter_events"}  # recorded only when asked for by name
+
+
+def message_class(type_name: str):
+    pkg, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+class RecorderNode(Node):
+    NODE_NAME = "recorder"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
+                           "flush_period": 1.0, "discovery_period": 0.2,
+                           "chunk_size": 4 * 1024 * 1024})
+        self.add_on_set_parameters_callback(
+            lambda params: refuse("recorder parameters are fixed; restart to change them"))
+        if v["flush_period"] <= 0 or v["discovery_period"] <= 0:
+            raise ParameterError("flush_period", v["flush_period"], "periods must be > 0")
+        if v["compression"] not in ("zstd", "lz4", "none"):
+            raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
+        output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+        self.wanted = {t for t in v["topics"] if t}
+        try:
+            self.bag = BagWriter(Path(output), compression=v["compression"],
+                                 chunk_size=v["chunk_size"])
+        except (FileExistsError, OSError) as err:
+            raise ParameterError("output", output, str(err)) from None
+        self.subscriptions_by_topic = {}
+        self._headers: dict[str, bool] = {}
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        for topic, (type_name, transient) in GRAPH_TOPICS.items():
+            if not self.wanted or topic in self.wanted:
+                self._subscribe(topic, type_name, [qos_dict(True, transient)])
+        self.create_timer(v["discovery_period"], self._discover, clock=wall)
+        self.create_timer(v["flush_period"], self.bag.flush, clock=wall)
+        self._discover()
+        self.get_logger().info(f"recorder: writing {self.bag.folder}")
+
+    def _subscribe(self, topic: str, type_name: str, offered: list) -> None:
+        try:
+            cls = message_class(type_name)
+            self.bag.add_topic(topic, type_name, offered)
+            self._headers[topic] = has_header(type_name)
+        except (ImportError, AttributeError, DefinitionError, ValueError) as err:
+            self.get_logger().warn(f"cannot record {topic} ({type_name}): {err}",
+                                   throttle_duration_sec=10.0)
+            return
+        reliable = all(q["reliability"] == "reliable" for q in offered)
+        transient = all(q["durability"] == "transient_local" for q in offered)
+        qos = graph_qos(transient_local=transient) if reliable else QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+            durability=DurabilityPolicy.VOLATILE)
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos, raw=True)
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self.subscriptions_by_topic or not types:
+                continue
+            if self.wanted and topic not in self.wanted:
+                continue
+            if not self.wanted and topic in SKIPPED:
+                continue
+            offered = [qos_dict(p.qos_profile.reliability == ReliabilityPolicy.RELIABLE,
+                                p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+                                p.qos_profile.depth)
+                       for p in self.get_publishers_info_by_topic(topic)]
+            if offered:
+                self._subscribe(topic, types[0], offered)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        log_time = self.get_clock().now().nanoseconds
+        publish_time = None
+        if self._headers.get(topic):
+            try:
+                publish_time = stamp_ns(data)
+            except CdrError:
+                pass
+        self.bag.write(topic, data, log_time, publish_time)
+
+    def drain(self) -> int:
+        """Take what the middleware already holds for us; returns how many were taken."""
+        taken = 0
+        for topic, sub in self.subscriptions_by_topic.items():
+            while True:
+                try:
+                    with sub.handle:
+                        result = sub.handle.take_message(sub.msg_type, sub.raw)
+                except Exception:  # noqa: BLE001 (a destroyed handle at shutdown)
+                    break
+                if result is None or result[0] is None:
+                    break
+                self._on_message(topic, result[0])
+                taken += 1
+        return taken
+
+    def shutdown_hook(self) -> None:
+        started = time.monotonic()
+        drained = self.drain()
+        meta = self.bag.close()
+        counts = {t["topic_metadata"]["name"]: t["message_count"]
+                  for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]}
+        self.get_logger().info(f"recorder: closed {self.bag.folder} in "
+                               f"{time.monotonic() - started:.2f} s ({drained} taken at shutdown); messages per "
+                               f"topic: {counts}")
+
+
+def main(args=None):
+    raise SystemExit(run_node(RecorderNode, args))
+
+
+if __name__ == "__main__":
+    main()
