@@ -89,3 +89,36 @@ class Responder(Node):
             effort = self.law(msg.position, msg.velocity)
             self.pub.publish(joint_state(stamp_to_ns(msg.header.stamp), self.names, (), (),
                                          effort))
+
+
+def params(**kw):
+    from rclpy.parameter import Parameter
+
+    return [Parameter(k, value=v) for k, v in kw.items()]
+
+
+def record_lockstep_run(context, folder, law="slotine_li", duration=0.3, disturbance=False,
+                        **plant_params):
+    """Plant + controller (+ disturbance) + recorder in one process; returns the nodes' counts.
+
+    The shutdown order is the scripts': plant done, then controller and disturbance (which wait
+    until their messages are acknowledged), then the recorder (which drains and closes)."""
+    from pkg_controllers.controller_node import ControllerNode
+    from pkg_disturbance.disturbance_node import DisturbanceNode
+    from pkg_mcap.recorder_node import RecorderNode
+    from pkg_plant.plant_node import PlantNode
+
+    recorder = RecorderNode(context=context, parameter_overrides=params(output=str(folder)))
+    peers = [ControllerNode(context=context, parameter_overrides=params(
+        law=law, **{"model.M": 2.5, "model.m1": 2.4, "model.m2": 1.2}))]
+    if disturbance:
+        peers.append(DisturbanceNode(context=context))
+    plant = PlantNode(context=context, parameter_overrides=params(
+        duration=duration, min_subscribers=2 + disturbance, use_disturbance=disturbance,
+        **plant_params))
+    with spinning(context, recorder, plant, *peers):
+        wait_until(plant.done.done, 120, "the plant to finish")
+        for node in (plant, *peers):
+            node.shutdown_hook()
+        recorder.shutdown_hook()
+    return plant, peers

@@ -60,6 +60,7 @@ class BagWriter:
             raise ValueError(f"compression '{compression}' is not one of {', '.join(kinds)}")
         self.writer = Writer(stream, chunk_size=chunk_size, compression=kinds[compression])
         self.writer.start(profile="ros2", library="pkg_mcap")
+        self.writer.flush()  # the magic and header reach the file now, not with the first chunk
         self.topics: dict[str, _Topic] = {}
         self._schemas: dict[str, int] = {}
         self.start_ns = None

@@ -171,3 +171,41 @@ def read_bag(path, topics=None) -> Bag:
         raise BagError(f"{mcap_file}: no readable MCAP records ({problem})")
     series = {c.topic: c.series() for c in collectors.values()}
     return Bag(Path(path), series, truncated, problem, meta)
+
+
+@dataclass(frozen=True)
+class RawMessage:
+    log_time: int  # [ns]
+    topic: str
+    type: str
+    data: bytes  # CDR, as recorded
+    transient_local: bool  # the durability the recorded publishers offered
+
+
+def read_raw(path, topics=None) -> tuple[list[RawMessage], bool]:
+    """Every message (of ``topics``) as recorded, sorted by log time; and whether truncated."""
+    mcap_file, _ = resolve(path)
+    wanted = set(topics) if topics else None
+    schemas, channels, out = {}, {}, []
+    truncated = False
+    with open(mcap_file, "rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
+        stream.seek(0)
+        try:
+            for record in StreamReader(stream, skip_magic=False).records:
+                if isinstance(record, Message) and record.channel_id in channels:
+                    topic, type_name, transient = channels[record.channel_id]
+                    out.append(RawMessage(record.log_time, topic, type_name, record.data,
+                                          transient))
+                elif isinstance(record, Channel) and (wanted is None or record.topic in wanted):
+                    schema = schemas.get(record.schema_id)
+                    qos = record.metadata.get("offered_qos_profiles", "")
+                    channels[record.id] = (record.topic, schema.name if schema else "",
+                                           "transient_local" in qos)
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record
+        except Exception:  # noqa: BLE001 (a truncated file: keep what was complete)
+            truncated = True
+    out.sort(key=lambda m: m.log_time)
+    return out, truncated

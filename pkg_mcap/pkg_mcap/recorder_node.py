@@ -13,12 +13,11 @@ import time
 from datetime import datetime
 from pathlib import Path
 
+from pkg_plant.params import ParameterError
+from pkg_plant.ros_io import declare, graph_qos, refuse, run_node
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-from pkg_plant.params import ParameterError
-from pkg_plant.ros_io import declare, graph_qos, refuse, run_node
 
 from .bag_writer import BagWriter, qos_dict
 from .cdr import CdrError, stamp_ns

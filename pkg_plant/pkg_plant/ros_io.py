@@ -7,7 +7,9 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
+import threading
 from typing import Callable
 
 import rclpy
@@ -16,6 +18,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 
 from .params import JOINT_NAMES, ParameterError
@@ -99,10 +102,17 @@ def run_node(factory: Callable[..., Node], args=None, executor_factory=SingleThr
     A node may expose ``done`` (an ``rclpy.task.Future`` whose result is the exit code) and
     ``shutdown_hook()`` (called before destruction, e.g. to flush a file). A ParameterError at
     start-up is logged without a traceback and exits with code 2.
+
+    SIGINT and SIGTERM stop the spinning and run ``shutdown_hook`` while the context is still
+    valid (so publishers can wait until the recorder acknowledged their messages); only then
+    is the context shut down.
     """
     set_default_environment()
     context = rclpy.Context()
-    rclpy.init(args=args, context=context)
+    rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     code = EXIT_OK
     try:
@@ -115,19 +125,19 @@ def run_node(factory: Callable[..., Node], args=None, executor_factory=SingleThr
         executor = executor_factory(context=context)
         executor.add_node(node)
         done = getattr(node, "done", None)
-        if done is not None:
-            executor.spin_until_future_complete(done)
-            if done.done():
-                code = done.result()
-        else:
-            executor.spin()
+        while not stop.is_set() and context.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
+        if done is not None and done.done():
+            code = done.result()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
             hook = getattr(node, "shutdown_hook", None)
-            if hook is not None:
+            if hook is not None and context.ok():
                 hook()
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return code

@@ -1,0 +1,106 @@
+"""recorder_node: nothing lost in lockstep; independent reader; SIGINT and SIGKILL."""
+
+import signal
+
+import numpy as np
+import pytest
+from pkg_mcap.reader import BagError, read_bag
+from pkg_plant.ros_io import graph_qos, joint_state
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+from rostest_util import record_lockstep_run, spinning, start_module, wait_until
+from sensor_msgs.msg import JointState
+
+GRAPH = ("/joint_states", "/joint_commands", "/plant/friction", "/controller/reference",
+         "/controller/internals", "/disturbance")
+
+
+def test_lockstep_run_loses_nothing_and_rosbags_agrees(ros_context, tmp_path):
+    folder = tmp_path / "run"
+    plant, (controller, disturbance) = record_lockstep_run(ros_context, folder,
+                                                           duration=0.4, disturbance=True)
+    bag = read_bag(folder)
+    assert not bag.truncated
+    counts = bag.counts()
+    assert all(counts[t] == 400 for t in GRAPH), counts
+    assert controller.counts["answered"] == 400 and disturbance.published == 400
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(folder) as reader:
+        assert {c.topic: c.msgcount for c in reader.connections if c.topic in GRAPH} == \
+            {t: 400 for t in GRAPH}
+        positions = [typestore.deserialize_cdr(raw, c.msgtype).position
+                     for c, _, raw in reader.messages()
+                     if c.topic == "/joint_states"]
+    np.testing.assert_array_equal(np.array(positions), bag["/joint_states"].field("position"))
+    internals = bag["/controller/internals"]
+    assert internals.names[0] == "law_slotine_li"
+    assert internals.signal("position", "p_hat_1")[0] == 2.4
+
+
+class Talker(Node):
+    def __init__(self, context):
+        super().__init__("talker", context=context)
+        self.pub = self.create_publisher(JointState, "/joint_states", graph_qos())
+
+    def send(self, n, start=0):
+        for i in range(start, start + n):
+            self.pub.publish(joint_state(i * 1_000_000, ("a", "b", "c"), (i, 0, 0)))
+
+
+def readable(folder) -> int:
+    """Messages a reader can see in the (still growing) bag right now."""
+    try:
+        return len(read_bag(folder).topics.get("/joint_states", ()))
+    except BagError:  # nothing complete yet
+        return 0
+
+
+def start_recorder(folder, *extra):
+    return start_module("pkg_mcap.recorder_node", "-p", f"output:={folder}",
+                        "-p", "topics:=[/joint_states]", *extra)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_and_sigterm_finish_the_file(ros_context, tmp_path, sig):
+    folder = tmp_path / "bag"
+    proc = start_recorder(folder)
+    talker = Talker(ros_context)
+    try:
+        with spinning(ros_context, talker):
+            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
+            talker.send(500)
+            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
+        proc.send_signal(sig)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    bag = read_bag(folder)
+    assert not bag.truncated and len(bag["/joint_states"]) == 500
+    with Reader(folder) as reader:
+        assert reader.message_count == 500
+
+
+def test_sigkill_keeps_what_is_older_than_a_flush_period(ros_context, tmp_path):
+    folder = tmp_path / "bag"
+    proc = start_recorder(folder, "-p", "flush_period:=0.5")
+    talker = Talker(ros_context)
+    try:
+        with spinning(ros_context, talker):
+            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
+            talker.send(300)
+            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
+            # the first 300 must reach the file within about a flush period
+            wait_until(lambda: readable(folder) >= 300, 10, "a flushed chunk")
+            talker.send(50, start=300)  # these may be lost: not yet flushed
+        proc.kill()
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+    bag = read_bag(folder)
+    assert bag.truncated  # no footer
+    js = bag["/joint_states"]
+    assert len(js) >= 300
+    np.testing.assert_array_equal(js.signal("position", "a")[:300], np.arange(300))

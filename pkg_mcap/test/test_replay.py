@@ -1,0 +1,69 @@
+"""replay_node: timed replay delivers every message in order; lockstep regression."""
+
+import pytest
+from rclpy.node import Node
+from rostest_util import (
+    params,
+    record_lockstep_run,
+    run_module,
+    spinning,
+    start_module,
+    wait_until,
+)
+from sensor_msgs.msg import JointState
+
+from pkg_mcap.reader import read_bag
+from pkg_mcap.replay_node import ReplayNode
+from pkg_plant.ros_io import graph_qos, stamp_to_ns
+
+
+@pytest.fixture
+def recorded(ros_context, tmp_path):
+    folder = tmp_path / "run"
+    record_lockstep_run(ros_context, folder, law="slotine_li", duration=0.3)
+    return folder
+
+
+def test_timed_replay_delivers_every_message_in_order(ros_context, recorded):
+    got = []
+    listener = Node("listener", context=ros_context)
+    listener.create_subscription(JointState, "/joint_states", got.append, graph_qos())
+    replay = ReplayNode(context=ros_context, parameter_overrides=params(
+        bag=str(recorded), rate=4.0, topics=["/joint_states"], wait_for_subscribers=1))
+    with spinning(ros_context, replay, listener):
+        wait_until(replay.done.done, 30, "the replay to finish")
+        wait_until(lambda: len(got) >= 300, 5, "every message")
+    assert replay.done.result() == 0
+    recorded_states = read_bag(recorded)["/joint_states"]
+    assert [stamp_to_ns(m.header.stamp) for m in got] == recorded_states.stamp.tolist()
+    assert [list(m.position) for m in got] == recorded_states.field("position").tolist()
+
+
+def regression(recorded, law):
+    controller = start_module(
+        "pkg_controllers.controller_node", "-p", f"law:={law}", "-p", "model.M:=2.5",
+        "-p", "model.m1:=2.4", "-p", "model.m2:=1.2")
+    try:
+        return run_module("pkg_mcap.replay_node", "-p", f"bag:={recorded}",
+                          "-p", "mode:=lockstep", timeout=120)
+    finally:
+        controller.terminate()
+        controller.wait(timeout=30)
+
+
+def test_lockstep_regression_same_law_is_identical(ros_domain, recorded):
+    proc = regression(recorded, "slotine_li")
+    assert proc.returncode == 0, proc.stderr
+    assert "300 commands compared, max |dQ| = 0 " in proc.stdout and "identical" in proc.stdout
+
+
+def test_lockstep_regression_other_law_differs(ros_domain, recorded):
+    proc = regression(recorded, "fpt_svd")
+    assert proc.returncode == 1
+    assert "DIFFERENT" in proc.stdout and "first difference at state 0" in proc.stdout
+
+
+def test_replay_of_a_missing_bag_exits_2(ros_domain, tmp_path):
+    proc = run_module("pkg_mcap.replay_node", "-p", f"bag:={tmp_path / 'none'}", timeout=30)
+    assert proc.returncode == 2 and "no such file" in proc.stderr
+    assert "Traceback" not in proc.stderr
