@@ -98,7 +98,7 @@ def params(**kw):
 
 
 def record_lockstep_run(context, folder, law="slotine_li", duration=0.3, disturbance=False,
-                        **plant_params):
+                        recorder_params=None, **plant_params):
     """Plant + controller (+ disturbance) + recorder in one process; returns the nodes' counts.
 
     The shutdown order is the scripts': plant done, then controller and disturbance (which wait
@@ -108,7 +108,8 @@ def record_lockstep_run(context, folder, law="slotine_li", duration=0.3, disturb
     from pkg_mcap.recorder_node import RecorderNode
     from pkg_plant.plant_node import PlantNode
 
-    recorder = RecorderNode(context=context, parameter_overrides=params(output=str(folder)))
+    recorder = RecorderNode(context=context, parameter_overrides=params(
+        output=str(folder), **(recorder_params or {})))
     peers = [ControllerNode(context=context, parameter_overrides=params(
         law=law, **{"model.M": 2.5, "model.m1": 2.4, "model.m2": 1.2}))]
     if disturbance:

@@ -138,8 +138,8 @@ class RecorderNode(Node):
         counts = {t["topic_metadata"]["name"]: t["message_count"]
                   for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]}
         self.get_logger().info(f"recorder: closed {self.bag.folder} in "
-                               f"{time.monotonic() - started:.2f} s ({drained} taken at shutdown); messages per "
-                               f"topic: {counts}")
+                               f"{time.monotonic() - started:.2f} s ({drained} taken at "
+                               f"shutdown); messages per topic: {counts}")
 
 
 def main(args=None):

@@ -45,7 +45,7 @@ def test_definition_text_is_rosbag2_ros2msg():
 def roundtrip(messages):
     stream = io.BytesIO()
     writer = BagWriter(None, stream=stream, chunk_size=2000)
-    for topic, type_name, msg in messages:
+    for topic, type_name, _ in messages:
         writer.add_topic(topic, type_name)
     raw = []
     for k, (topic, _, msg) in enumerate(messages):

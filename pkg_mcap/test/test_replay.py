@@ -1,6 +1,9 @@
 """replay_node: timed replay delivers every message in order; lockstep regression."""
 
 import pytest
+from pkg_mcap.reader import read_bag
+from pkg_mcap.replay_node import ReplayNode
+from pkg_plant.ros_io import graph_qos, stamp_to_ns
 from rclpy.node import Node
 from rostest_util import (
     params,
@@ -11,10 +14,6 @@ from rostest_util import (
     wait_until,
 )
 from sensor_msgs.msg import JointState
-
-from pkg_mcap.reader import read_bag
-from pkg_mcap.replay_node import ReplayNode
-from pkg_plant.ros_io import graph_qos, stamp_to_ns
 
 
 @pytest.fixture

@@ -1,0 +1,66 @@
+"""Analyse bags: the metrics table on stdout, figures and report.md in a folder.
+
+    python -m pkg_mcap.analyze BAG [BAG ...] [--out DIR] [--no-figures]
+
+Each BAG is a rosbag2 folder or an .mcap file. A truncated bag is analysed as far as it goes,
+and said to be truncated. A missing or non-MCAP file is an error (exit 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import figures, metrics, report
+from .reader import BagError, read_bag
+from .run_data import run_data
+
+
+def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",
+            extra: str = "", log=print):
+    summaries, figs, runs = [], {}, {}
+    for path in bags:
+        started = time.monotonic()
+        bag = read_bag(path)
+        if bag.truncated:
+            log(f"warning: {path} is truncated ({bag.problem}); analysing the "
+                f"{sum(bag.counts().values())} messages before the cut")
+        if "/joint_states" not in bag.topics or not len(bag["/joint_states"]):
+            raise BagError(f"{path}: no /joint_states messages to analyse")
+        name = Path(path).name.removesuffix(".mcap")
+        run = run_data(bag, name)
+        runs[name] = run
+        summaries.append(metrics.summarize(run))
+        if make_figures:
+            figs[name] = figures.all_figures(run, out / "figures")
+        log(f"analysed {name}: {len(run.t)} states in {time.monotonic() - started:.2f} s")
+    if make_figures and len(summaries) > 1:
+        figs["comparison"] = figures.comparison(summaries, out / "figures" / "comparison.png")
+    report_path = report.write_report(summaries, figs, out, title, extra)
+    return summaries, report_path, runs
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Metrics, figures and a report of bags.")
+    parser.add_argument("bags", nargs="+", help="bag folders or .mcap files")
+    parser.add_argument("--out", type=Path, default=Path("analysis"),
+                        help="folder for figures and report.md (default: ./analysis)")
+    parser.add_argument("--no-figures", action="store_true")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        summaries, path, _ = analyse(args.bags, args.out, not args.no_figures,
+                                     log=lambda m: print(m, file=sys.stderr))
+    except BagError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(report.truth_line())
+    print(report.table(summaries))
+    print(f"report: {path}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

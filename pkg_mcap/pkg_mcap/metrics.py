@@ -1,0 +1,71 @@
+"""Metrics of a run, per joint. Integrals use the trapezoidal rule on the sample times.
+
+tracking error e = q - q^N: RMS, max |e|, mean (bias), IAE = ∫|e|, ISE = ∫e², ITAE = ∫t|e|;
+control effort Q: RMS and total variation Σ|Q_{n+1} - Q_n| (chattering);
+adapted parameters p̂: range and the time spent below zero; friction work ∫ F q̇ dt.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pkg_plant.params import JOINT_NAMES
+
+
+def _integral(y: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return np.trapezoid(y, t, axis=0)
+
+
+def tracking(t: np.ndarray, error: np.ndarray) -> dict:
+    """Per-joint metrics of the tracking error ``error`` (N, k) at times ``t`` (N,)."""
+    ok = np.all(np.isfinite(error), axis=1)
+    t, e = t[ok], error[ok]
+    a = np.abs(e)
+    return {"rms": np.sqrt(np.mean(e**2, axis=0)), "max_abs": a.max(axis=0),
+            "mean": e.mean(axis=0), "iae": _integral(a, t), "ise": _integral(e**2, t),
+            "itae": _integral((t - t[0])[:, None] * a, t)}
+
+
+def effort(values: np.ndarray) -> dict:
+    ok = np.all(np.isfinite(values), axis=1)
+    v = values[ok]
+    return {"rms": np.sqrt(np.mean(v**2, axis=0)),
+            "total_variation": np.abs(np.diff(v, axis=0)).sum(axis=0)}
+
+
+def parameter(t: np.ndarray, p: np.ndarray) -> dict:
+    """Range of one adapted parameter and the time it spends below zero [s]."""
+    ok = np.isfinite(p)
+    t, p = t[ok], p[ok]
+    dt = np.diff(t, append=t[-1] + (t[-1] - t[-2] if len(t) > 1 else 0.0))
+    return {"min": float(p.min()), "max": float(p.max()), "final": float(p[-1]),
+            "time_below_zero": float(dt[p < 0].sum())}
+
+
+def friction_work(t: np.ndarray, force: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+    """∫ F q̇ dt per axle [J]: the energy the friction took out of the motion."""
+    ok = np.all(np.isfinite(force), axis=1)
+    if not ok.any():
+        return np.full(force.shape[1], np.nan)
+    return _integral(force[ok] * velocity[ok], t[ok])
+
+
+def summarize(run) -> dict:
+    """Everything above for a :class:`pkg_mcap.run_data.RunData`, as a flat dict."""
+    out = {"run": run.name, "law": run.law, "duration_s": float(run.t[-1] - run.t[0])
+           if len(run.t) > 1 else 0.0, "truncated": run.truncated}
+    for key, value in tracking(run.t, run.error).items():
+        for name, v in zip(JOINT_NAMES, value):
+            out[f"e_{key}.{name}"] = float(v)
+    for key, value in effort(run.effort).items():
+        for name, v in zip(JOINT_NAMES, value):
+            out[f"Q_{key}.{name}"] = float(v)
+    for name, v in zip(JOINT_NAMES, friction_work(run.t, run.friction, run.qd)):
+        out[f"friction_work.{name}"] = float(v)
+    for k in (1, 2, 3):
+        p = run.internals.get(f"p_hat_{k}")
+        if p is not None and np.isfinite(p).any():
+            for key, v in parameter(run.t, p).items():
+                out[f"p_hat_{k}.{key}"] = v
+    if "out_of_region" in run.internals:
+        out["fpt_out_of_region_steps"] = int(np.nansum(run.internals["out_of_region"]))
+    return out

@@ -1,0 +1,66 @@
+"""A markdown report that sets several runs side by side: metrics table and figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from pkg_plant.params import PlantParams
+
+COLUMNS = [  # (header, key, format)
+    ("law", "law", "{}"),
+    ("RMS e1 [rad]", "e_rms.pendulum_1", "{:.3e}"), ("RMS e2 [rad]", "e_rms.pendulum_2", "{:.3e}"),
+    ("RMS e3 [m]", "e_rms.cart", "{:.3e}"),
+    ("mean e1", "e_mean.pendulum_1", "{:+.2e}"), ("mean e2", "e_mean.pendulum_2", "{:+.2e}"),
+    ("max abs e1", "e_max_abs.pendulum_1", "{:.3e}"), ("max abs e2", "e_max_abs.pendulum_2",
+                                                     "{:.3e}"),
+    ("ITAE e1", "e_itae.pendulum_1", "{:.3e}"),
+    ("TV Q1", "Q_total_variation.pendulum_1", "{:.3g}"),
+    ("TV Q2", "Q_total_variation.pendulum_2", "{:.3g}"),
+    ("p̂1 final", "p_hat_1.final", "{:.2f}"), ("p̂1 min", "p_hat_1.min", "{:.2f}"),
+    ("p̂2 final", "p_hat_2.final", "{:.2f}"), ("p̂2 min", "p_hat_2.min", "{:.2f}"),
+    ("t(p̂<0) [s]", "p_hat_neg_time", "{:.2f}"),
+]
+
+
+def _cell(summary: dict, key: str, fmt: str) -> str:
+    if key == "p_hat_neg_time":
+        values = [summary.get(f"p_hat_{k}.time_below_zero") for k in (1, 2)]
+        values = [v for v in values if v is not None]
+        return fmt.format(max(values)) if values else "–"
+    value = summary.get(key)
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return fmt.format(value)
+
+
+def table(summaries: list[dict]) -> str:
+    head = "| run | " + " | ".join(h for h, _, _ in COLUMNS) + " |"
+    rule = "|" + "---|" * (len(COLUMNS) + 1)
+    rows = [f"| {s['run']}{' (truncated)' if s.get('truncated') else ''} | "
+            + " | ".join(_cell(s, k, f) for _, k, f in COLUMNS) + " |" for s in summaries]
+    return "\n".join([head, rule, *rows])
+
+
+def truth_line() -> str:
+    p = PlantParams()
+    return (f"True plant (paper, section 4): M={p.M} kg, m1={p.m1} kg, m2={p.m2} kg, "
+            f"so p = [m1, m2, M+m1+m2] = [{p.m1}, {p.m2}, {p.M + p.m1 + p.m2}]; "
+            "rough model M̂=2.5, m̂1=2.4, m̂2=1.2.")
+
+
+def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
+                 extra: str = "") -> Path:
+    """figures: run name -> list of PNG paths (relative links are written)."""
+    lines = [f"# {title}", "", truth_line(), "", extra, "", "## Metrics", "", table(summaries),
+             "", "e = q - qN; TV = total variation of the command (chattering); "
+             "t(p̂<0) = time a mass estimate spends below zero.", ""]
+    if "comparison" in figures:
+        lines += [f"![RMS tracking error per run]({figures['comparison'].name})", ""]
+    for s in summaries:
+        lines += [f"## {s['run']}", ""]
+        lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures.get(s["run"], [])]
+        lines.append("")
+    path = folder / "report.md"
+    path.write_text("\n".join(lines))
+    return path

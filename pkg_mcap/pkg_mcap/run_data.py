@@ -1,0 +1,73 @@
+"""A recorded run as aligned arrays: every signal on the time base of /joint_states."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from pkg_plant.params import JOINT_NAMES
+
+from .reader import Bag
+
+
+@dataclass
+class RunData:
+    name: str
+    t: np.ndarray  # (N,) [s] state stamps
+    q: np.ndarray  # (N, 3)
+    qd: np.ndarray  # (N, 3)
+    q_nominal: np.ndarray  # (N, 3), NaN where the controller did not answer
+    qd_nominal: np.ndarray  # (N, 3)
+    effort: np.ndarray  # (N, 3) commands Q_n
+    friction: np.ndarray  # (N, 3) LuGre F_n (NaN when not recorded)
+    bristle_state: np.ndarray  # (N, 3)
+    disturbance: np.ndarray  # (N, 3) (zeros when not recorded)
+    internals: dict = field(default_factory=dict)  # name -> (N,)
+    law: str = ""
+    truncated: bool = False
+
+    @property
+    def error(self) -> np.ndarray:
+        return self.q - self.q_nominal
+
+
+def _aligned(base_stamps: np.ndarray, series, field_name: str, names, fill=np.nan):
+    out = np.full((len(base_stamps), len(names)), fill)
+    if series is None or len(series) == 0:
+        return out
+    stamps, first = np.unique(series.stamp, return_index=True)  # repeated stamps: the first
+    idx = np.searchsorted(stamps, base_stamps)
+    idx_clipped = np.minimum(idx, len(stamps) - 1)
+    hit = stamps[idx_clipped] == base_stamps
+    columns = [series.names.index(n) if n in series.names else None for n in names]
+    table = series.field(field_name)[first]
+    for k, col in enumerate(columns):
+        if col is not None:
+            out[hit, k] = table[idx_clipped[hit], col]
+    return out
+
+
+def run_data(bag: Bag, name: str | None = None) -> RunData:
+    states = bag["/joint_states"]
+    stamps, first = np.unique(states.stamp, return_index=True)  # the plant may re-send one
+    q = states.field("position")[first]
+    qd = states.field("velocity")[first]
+    get = bag.topics.get
+    reference, commands = get("/controller/reference"), get("/joint_commands")
+    internals_series = get("/controller/internals")
+    internals, law = {}, ""
+    if internals_series is not None and len(internals_series):
+        values = [n for n in internals_series.names if not n.startswith("law_")]
+        laws = [n for n in internals_series.names if n.startswith("law_")]
+        table = _aligned(stamps, internals_series, "position", values)
+        internals = {n: table[:, k] for k, n in enumerate(values)}
+        law = "+".join(n[4:] for n in laws)
+    return RunData(
+        name=name or bag.path.name, t=stamps / 1e9, q=q, qd=qd,
+        q_nominal=_aligned(stamps, reference, "position", JOINT_NAMES),
+        qd_nominal=_aligned(stamps, reference, "velocity", JOINT_NAMES),
+        effort=_aligned(stamps, commands, "effort", JOINT_NAMES),
+        friction=_aligned(stamps, get("/plant/friction"), "effort", JOINT_NAMES),
+        bristle_state=_aligned(stamps, get("/plant/friction"), "position", JOINT_NAMES),
+        disturbance=_aligned(stamps, get("/disturbance"), "effort", JOINT_NAMES, fill=0.0),
+        internals=internals, law=law, truncated=bag.truncated)

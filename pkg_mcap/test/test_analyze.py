@@ -1,0 +1,83 @@
+"""scripts/analyze.sh's program on a recorded run, a truncated one and bad paths."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from pkg_controllers.closed_loop import run_closed_loop
+from pkg_controllers.laws import ControllerConfig, make_law
+from pkg_mcap.reader import read_bag
+from pkg_mcap.run_data import run_data
+from pkg_plant.params import ROUGH_MODEL, PlantConfig
+from pkg_plant.stepper import PlantState, PlantStepper
+from rostest_util import record_lockstep_run
+
+from pkg_mcap import metrics
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    import os
+    import random
+
+    import rclpy
+
+    os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 200))
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    folder = tmp_path_factory.mktemp("bags") / "run"
+    try:
+        record_lockstep_run(context, folder, law="fpt_svd", duration=0.4,
+                            recorder_params={"chunk_size": 20000})  # several chunks
+    finally:
+        rclpy.try_shutdown(context=context)
+    return folder
+
+
+def analyze(*args):
+    return subprocess.run([sys.executable, "-m", "pkg_mcap.analyze", *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_metrics_of_the_bag_equal_those_of_the_in_process_run(recorded):
+    run = run_data(read_bag(recorded))
+    oracle = run_closed_loop(PlantStepper(PlantConfig()),
+                             make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL)),
+                             PlantState.make((0.6, -0.4, 0.0)), 0.4)
+    assert np.array_equal(run.q, oracle.q) and np.array_equal(run.effort, oracle.effort)
+    ours = metrics.tracking(run.t, run.error)
+    theirs = metrics.tracking(oracle.t, oracle.tracking_error())
+    for key in ours:
+        np.testing.assert_array_equal(ours[key], theirs[key])
+    assert run.law == "fpt_svd" and "alpha" in run.internals
+
+
+def test_cli_writes_table_figures_and_report(recorded, tmp_path):
+    proc = analyze(recorded, recorded, "--out", tmp_path / "out")
+    assert proc.returncode == 0, proc.stderr
+    assert "| run | law |" in proc.stdout and "fpt_svd" in proc.stdout
+    assert "m1=6.0" in proc.stdout  # the true values, to check adaptation against
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "## run" in report and "figures/run-phase.png" in report
+    for kind in ("phase", "errors", "forces", "adaptation"):
+        assert (tmp_path / "out" / "figures" / f"run-{kind}.png").stat().st_size > 1000
+    assert (tmp_path / "out" / "figures" / "comparison.png").is_file()
+
+
+def test_cli_reads_a_truncated_bag_and_says_so(recorded, tmp_path):
+    mcap = next(recorded.glob("*.mcap"))
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(mcap.read_bytes()[: mcap.stat().st_size * 2 // 3])
+    proc = analyze(cut, "--out", tmp_path / "out", "--no-figures")
+    assert proc.returncode == 0, proc.stderr
+    assert "truncated" in proc.stderr and "(truncated)" in proc.stdout
+
+
+def test_cli_errors_on_missing_and_non_mcap_files(tmp_path):
+    proc = analyze(tmp_path / "missing")
+    assert proc.returncode == 2 and "no such file" in proc.stderr
+    (tmp_path / "notes.mcap").write_text("not a bag")
+    proc = analyze(tmp_path / "notes.mcap")
+    assert proc.returncode == 2 and "not an MCAP file" in proc.stderr
+    assert "Traceback" not in proc.stderr
