@@ -37,12 +37,14 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
                     = None) -> LoopResult:
     dt_ns = round(dt * 1e9)
     steps = round(duration / dt)
-    rows = {k: np.empty((steps, 3)) for k in ("q", "qd", "effort", "disturbance", "friction",
-                                              "bristle_state", "q_nominal", "qd_nominal")}
-    internals: dict[str, np.ndarray] = {}
+    keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
+            "qd_nominal")
+    rows = {k: [] for k in keys}  # lists of tuples: cheaper per step than array writes
+    internals_rows = []
     state = initial
     law.reset(0.0, state.q, state.qd)
     previous_ns = None
+    zero = ZERO3
     for n in range(steps):
         t_ns = n * dt_ns
         t = t_ns / 1e9
@@ -50,16 +52,17 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
         previous_ns = t_ns
         out = law.update(t, period, state.q, state.qd)
         drive, _ = saturate(out.effort, effort_limit)
-        dist = tuple(disturbance(t)) if disturbance is not None else ZERO3
+        dist = tuple(disturbance(t)) if disturbance is not None else zero
         result = stepper.step(state, drive, dist, dt)
-        for key, value in (("q", state.q), ("qd", state.qd), ("effort", drive),
-                           ("disturbance", dist), ("friction", result.friction),
-                           ("bristle_state", state.bristle_state), ("q_nominal", out.q_nominal),
-                           ("qd_nominal", out.qd_nominal)):
-            rows[key][n] = value
-        for name, value in out.internals.items():
-            internals.setdefault(name, np.full(steps, np.nan))[n] = value
+        for key, value in zip(keys, (state.q, state.qd, drive, dist, result.friction,
+                                     state.bristle_state, out.q_nominal, out.qd_nominal)):
+            rows[key].append(value)
+        internals_rows.append(out.internals)
         state = result.state
         if progress is not None and (n + 1) % 1000 == 0:
             progress(n + 1, steps)
-    return LoopResult(t=np.arange(steps) * dt_ns / 1e9, internals=internals, **rows)
+    arrays = {k: np.array(v, dtype=float).reshape(steps, 3) for k, v in rows.items()}
+    names = dict.fromkeys(name for row in internals_rows for name in row)  # ordered union
+    internals = {name: np.array([row.get(name, np.nan) for row in internals_rows], dtype=float)
+                 for name in names}
+    return LoopResult(t=np.arange(steps) * dt_ns / 1e9, internals=internals, **arrays)

@@ -20,6 +20,7 @@ from .run_data import run_data
 
 def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",
             extra: str = "", log=print):
+    out.mkdir(parents=True, exist_ok=True)
     summaries, figs, runs = [], {}, {}
     for path in bags:
         started = time.monotonic()

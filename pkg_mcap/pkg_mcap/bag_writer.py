@@ -46,8 +46,8 @@ class BagWriter:
         """Write into ``folder`` (created; must not hold a bag), or into ``stream`` only."""
         self.folder = Path(folder) if folder is not None else None
         if stream is None:
-            if self.folder.exists() and any(self.folder.iterdir()):
-                raise FileExistsError(f"{self.folder} exists and is not empty")
+            if (self.folder / "metadata.yaml").exists() or any(self.folder.glob("*.mcap")):
+                raise FileExistsError(f"{self.folder} already holds a bag")
             self.folder.mkdir(parents=True, exist_ok=True)
             self.file_name = f"{self.folder.name}_0.mcap"
             stream = open(self.folder / self.file_name, "wb")  # noqa: SIM115 (closed in close)

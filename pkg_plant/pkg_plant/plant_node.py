@@ -136,7 +136,7 @@ class PlantNode(Node):
         qos = graph_qos()
         self.pub_state = self.create_publisher(JointState, "/joint_states", qos)
         self.pub_friction = self.create_publisher(JointState, "/plant/friction", qos)
-        self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
         self.sub_command = self.create_subscription(
             JointState, "/joint_commands", self._on_command, qos)
         self.sub_disturbance = None
@@ -155,6 +155,7 @@ class PlantNode(Node):
         self._lock = threading.Lock()
         self._thread = None
         self._stop = threading.Event()
+        self._progress_steps = max(1, round(5.0 / self.run.dt))  # a log line per 5 s simulated
         self.timer = self.create_timer(0.02, self._on_timer)
         p = config.params
         self.get_logger().info(
@@ -256,6 +257,9 @@ class PlantNode(Node):
             return False
         self.state = nxt
         self.step += 1
+        if self.step % self._progress_steps == 0:
+            self.get_logger().info(f"plant: t={self.step * self.run.dt:.1f} s of "
+                                   f"{self.run.duration or 'unbounded'} s")
         if self.run.total_states and self.step >= self.run.total_states:
             self._finish(EXIT_OK, None)
             return False
@@ -357,7 +361,9 @@ class PlantNode(Node):
             if self.run.sync == "realtime" and self.periods_ns:
                 periods = np.array(self.periods_ns[1:] or self.periods_ns) / 1e6
                 summary += (f", periods median {np.median(periods):.3f} ms, "
-                            f"p99 {np.percentile(periods, 99):.3f} ms, late {c['late']}")
+                            f"p99 {np.percentile(periods, 99):.3f} ms, late {c['late']} "
+                            f"({100 * c['late'] / max(1, self.step):.2f} %), answered in "
+                            f"their period {100 * (1 - c['stale'] / max(1, self.step)):.2f} %")
             if message is None:
                 self.get_logger().info(f"plant: done: {summary}")
             else:

@@ -96,7 +96,23 @@ def set_default_environment() -> None:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 
-def run_node(factory: Callable[..., Node], args=None, executor_factory=SingleThreadedExecutor):
+EXECUTORS = ("single", "events")
+
+
+def make_executor(context):
+    """The executor named by LAB_EXECUTOR: 'single' (SingleThreadedExecutor, the default) or
+    'events' (rclpy.experimental.EventsExecutor); scripts/bench.sh compares the two."""
+    choice = os.environ.get("LAB_EXECUTOR", "single")
+    if choice == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if choice != "single":
+        raise ParameterError("LAB_EXECUTOR", choice, "one of " + ", ".join(EXECUTORS))
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(factory: Callable[..., Node], args=None, executor_factory=make_executor):
     """The Jazzy main idiom. ``factory(context=...)`` builds the node.
 
     A node may expose ``done`` (an ``rclpy.task.Future`` whose result is the exit code) and
@@ -118,11 +134,11 @@ def run_node(factory: Callable[..., Node], args=None, executor_factory=SingleThr
     try:
         try:
             node = factory(context=context)
+            executor = executor_factory(context)
         except ParameterError as err:
             print(f"[ERROR] {getattr(factory, 'NODE_NAME', factory.__name__)}: {err}",
                   file=sys.stderr, flush=True)
             return EXIT_BAD_PARAMETER
-        executor = executor_factory(context=context)
         executor.add_node(node)
         done = getattr(node, "done", None)
         while not stop.is_set() and context.ok() and not (done is not None and done.done()):
