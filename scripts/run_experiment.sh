@@ -2,6 +2,7 @@
 # One run of the graph, recorded to MCAP, with a metrics summary at the end.
 # Usage: scripts/run_experiment.sh --scenario NAME --law LAW [--sync lockstep|realtime]
 #                                  [--duration S] [--out DIR] [--domain N]
+#                                  [--param NODE:NAME:=VALUE ...]   (e.g. controller:fpt_svd.K:=10.0)
 # Scenarios: scenarios/*.yaml. Laws: slotine_li, slotine_li_fixed, fpt_svd.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

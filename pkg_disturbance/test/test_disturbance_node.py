@@ -4,6 +4,7 @@ import math
 
 import pytest
 from pkg_disturbance.disturbance_node import DisturbanceNode
+from pkg_disturbance.profiles import DisturbanceConfig, make_profile
 from pkg_plant.plant_node import PlantNode
 from pkg_plant.ros_io import graph_qos, stamp_to_ns
 from rclpy.parameter import Parameter
@@ -40,3 +41,49 @@ def test_bad_parameter_exits_2(ros_domain, arg, name):
     proc = run_module("pkg_disturbance.disturbance_node", "-p", arg, timeout=30)
     assert proc.returncode == 2, proc.stderr
     assert f"'{name}'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_realtime_follows_the_plant_clock(ros_context):
+    plant = PlantNode(context=ros_context, parameter_overrides=[
+        Parameter("duration", value=0.3), Parameter("sync", value="realtime"),
+        Parameter("use_disturbance", value=True)])
+    dist = DisturbanceNode(context=ros_context, parameter_overrides=[
+        Parameter("sync", value="realtime")])
+    responder = Responder(ros_context)
+    seen = []
+    responder.create_subscription(JointState, "/disturbance", seen.append,
+                                  graph_qos(transient_local=True))
+    with spinning(ros_context, plant, dist, responder):
+        wait_until(plant.done.done, 60, "the plant to finish")
+        wait_until(lambda: len(seen) >= 100, 5, "disturbances")
+    stamps = [stamp_to_ns(m.header.stamp) for m in seen]
+    assert stamps == sorted(stamps) and all(s % 1_000_000 == 0 for s in stamps)
+    for m in seen[::25]:
+        t = stamp_to_ns(m.header.stamp) / 1e9
+        assert list(m.effort) == pytest.approx([90 * math.sin(2.1 * t),
+                                                120 * math.sin(1.7 * t + 1),
+                                                150 * math.sin(1.3 * t + 2)])
+
+
+def test_replay_profile_reproduces_a_recorded_disturbance(tmp_path):
+    """Two controllers can face the very same disturbance: the replay profile returns the
+    recorded values at the recorded stamps (zero-order hold in between)."""
+    from pkg_disturbance.disturbance_node import load_replay
+    from pkg_mcap.bag_writer import BagWriter
+    from pkg_plant.params import JOINT_NAMES
+    from pkg_plant.ros_io import joint_state
+    from rclpy.serialization import serialize_message
+
+    noise = make_profile(DisturbanceConfig(profile="noise", amplitude=(5, 6, 7)))
+    writer = BagWriter(tmp_path / "bag")
+    writer.add_topic("/disturbance", "sensor_msgs/msg/JointState")
+    for n in range(500):
+        t = n * 1_000_000
+        writer.write("/disturbance", serialize_message(
+            joint_state(t, JOINT_NAMES, (), (), noise(t / 1e9))), t, t)
+    writer.close()
+    replay = make_profile(DisturbanceConfig(profile="replay", bag=str(tmp_path / "bag")),
+                          replay=load_replay(str(tmp_path / "bag")))
+    for n in (0, 1, 17, 499):
+        assert replay(n * 1e-3) == noise(n * 1e-3)
+    assert replay(0.0175) == noise(0.017)  # held until the next recorded stamp

@@ -31,7 +31,7 @@ def exact_adaptive_equals_fixed(runs):
     late = diff[a.t[:n] >= 1.0]
     whole, after = float(diff.max()), float(late.max()) if len(late) else float("nan")
     return ("exact: Slotine-Li adaptive ≈ its fixed-parameter run (Fig. 2)",
-            f"max |q_adaptive - q_fixed| = {whole:.3g} rad over the run, {after:.3g} rad "
+            f"max abs(q_adaptive - q_fixed) = {whole:.3g} rad over the run, {after:.3g} rad "
             "after t = 1 s (the start transient of q̇(0)=0)", bool(after < 1e-3))
 
 
@@ -43,7 +43,7 @@ def imprecise_bias(runs):
     return ("imprecise: both compensate; FPT/SVD error centred on zero, Slotine-Li biased "
             "(Figs. 4-6)",
             f"RMS e1,e2: SL {_fmt(_rms(sl))}, FPT {_fmt(_rms(fpt))}, fixed SL "
-            f"{_fmt(_rms(fixed))} rad; |mean|/RMS: SL {_fmt(_bias(sl))}, FPT "
+            f"{_fmt(_rms(fixed))} rad; abs(mean)/RMS: SL {_fmt(_bias(sl))}, FPT "
             f"{_fmt(_bias(fpt))}", compensate and centred)
 
 

@@ -129,8 +129,8 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
     if (out / "metadata.yaml").exists():
         raise ExperimentError("experiment", f"{out} already holds a bag; choose another --out")
     nodes = build_nodes(scenario, law, sync, duration, out, extra)
-    domain = domain if domain is not None else int(os.environ.get("ROS_DOMAIN_ID", 0)) or \
-        random.randint(1, 200)
+    if domain is None:  # the caller's domain, else a private one
+        domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or random.randint(1, 200)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                                            "LOCALHOST")}
@@ -176,11 +176,22 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--domain", type=int, default=None)
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                        help="override one node's parameter, e.g. controller:fpt_svd.K:=10.0")
     args = parser.parse_args(argv)
+    extra: dict = {}
+    for item in args.param:
+        node, sep, assignment = item.partition(":")
+        name, sep2, value = assignment.partition(":=")
+        if not sep or not sep2 or node not in ("plant", "controller", "disturbance",
+                                               "recorder"):
+            parser.error(f"--param {item!r}: expected NODE:NAME:=VALUE with NODE one of "
+                         "plant, controller, disturbance, recorder")
+        extra.setdefault(node, {})[name] = value
     out = args.out or Path("runs") / f"{args.scenario}-{args.law}"
     try:
         result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
-                                args.domain, log=lambda m: print(m, file=sys.stderr))
+                                args.domain, extra, log=lambda m: print(m, file=sys.stderr))
     except ExperimentError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

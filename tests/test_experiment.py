@@ -1,0 +1,116 @@
+"""The study through the ROS graph: separate processes, end to end."""
+
+import os
+import random
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pkg_controllers.closed_loop import run_closed_loop
+from pkg_controllers.laws import ControllerConfig, make_law
+from pkg_disturbance.profiles import DisturbanceConfig, make_profile
+from pkg_mcap.reader import BagError, read_bag
+from pkg_plant.params import ROUGH_MODEL, PlantConfig
+from pkg_plant.stepper import PlantState, PlantStepper
+from rostest_util import wait_until
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def private_env() -> dict:
+    """Every graph of these tests in a domain of its own."""
+    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200)),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+def experiment(*args, timeout=180):
+    return subprocess.run(["bash", str(ROOT / "scripts" / "run_experiment.sh"), *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, env=private_env())
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    """The same scenario twice through the graph, 1 s each."""
+    base = tmp_path_factory.mktemp("runs")
+    procs = [experiment("--scenario", "friction_disturbance", "--law", "fpt_svd",
+                        "--duration", 1.0, "--out", base / f"run{i}") for i in (1, 2)]
+    return base, procs
+
+
+def test_end_to_end_run_leaves_bag_logs_and_metrics(two_runs):
+    base, procs = two_runs
+    assert procs[0].returncode == 0, procs[0].stderr
+    assert "| run | law |" in procs[0].stdout and "fpt_svd" in procs[0].stdout
+    bag = read_bag(base / "run1")
+    assert not bag.truncated
+    for topic in ("/joint_states", "/joint_commands", "/disturbance", "/plant/friction",
+                  "/controller/internals"):
+        assert len(bag[topic]) == 1000, (topic, bag.counts())
+    for node in ("plant", "controller", "disturbance", "recorder"):
+        assert (base / "run1" / "logs" / f"{node}.log").stat().st_size > 0
+
+
+def test_graph_equals_in_process_loop_and_itself_bit_for_bit(two_runs):
+    base, procs = two_runs
+    assert all(p.returncode == 0 for p in procs)
+    states = [read_bag(base / f"run{i}")["/joint_states"] for i in (1, 2)]
+    assert np.array_equal(states[0].field("position"), states[1].field("position"))
+    assert np.array_equal(states[0].field("velocity"), states[1].field("velocity"))
+    disturbance = make_profile(DisturbanceConfig())
+    oracle = run_closed_loop(PlantStepper(PlantConfig(friction_enabled=True)),
+                             make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL)),
+                             PlantState.make((0.6, -0.4, 0.0)), 1.0, disturbance=disturbance)
+    assert np.array_equal(states[0].field("position"), oracle.q)
+    assert np.array_equal(states[0].field("velocity"), oracle.qd)
+
+
+def test_a_failing_node_is_named_with_its_log_tail(tmp_path):
+    proc = experiment("--scenario", "imprecise", "--law", "fpt_svd", "--duration", 1.0,
+                      "--out", tmp_path / "run", "--param", "controller:fpt_svd.beta:=2.0")
+    assert proc.returncode == 1
+    assert "FAILED: controller: exited with 2" in proc.stderr
+    assert "fpt_svd.beta" in proc.stderr  # the tail of the controller's log
+
+
+def bag_messages(folder) -> int:
+    try:
+        return len(read_bag(folder).topics.get("/joint_states", ()))
+    except BagError:
+        return 0
+
+
+def test_sigint_mid_run_stops_everything_and_keeps_the_bag(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
+                             "--scenario", "friction", "--law", "slotine_li", "--duration",
+                             "60", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=private_env())
+    try:
+        wait_until(lambda: bag_messages(out) >= 500, 120, "recorded messages")
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr
+    bag = read_bag(out)
+    assert not bag.truncated and 500 <= len(bag["/joint_states"]) < 60000
+    leftovers = subprocess.run(["pgrep", "-f", f"output:={out}"], capture_output=True)
+    assert leftovers.returncode == 1  # no recorder left running
+
+
+def test_claims_that_hold_at_short_duration(tmp_path):
+    """At 3 s, Fig. 2's and Figs. 4-6's claims already hold (see README for the others)."""
+    proc = subprocess.run([sys.executable, "-m", "pkg_mcap.study", "--out", str(tmp_path),
+                           "--duration", "3", "--scenarios", "exact,imprecise"],
+                          capture_output=True, text=True, timeout=900, env=private_env())
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count("[") >= 6  # a progress line per run
+    report = (tmp_path / "report.md").read_text()
+    rows = [line for line in report.splitlines() if line.startswith("| exact:")
+            or line.startswith("| imprecise:")]
+    assert len(rows) == 2 and all(row.endswith("| yes |") for row in rows), rows
+    assert "not measured" in report  # the scenarios that were not run say so
