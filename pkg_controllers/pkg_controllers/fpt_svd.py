@@ -99,7 +99,7 @@ class FptSvd:
 
     def reset(self, t: float, q, qd) -> None:
         self.step_index = 0
-        self.integral = np.zeros(3)
+        self.integral = [0.0, 0.0, 0.0]
         self.prev_qd = None
         self.x = None
         self.buffer = None
@@ -108,27 +108,28 @@ class FptSvd:
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         g = self.config.gains
         qn, qdn, qddn = self.config.trajectory.sample(t)
-        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
-        e = q - qn
-        desired = np.asarray(qddn) - self.D * (qd - qdn) - self.P * e - \
-            0.5 * self.I * self.integral  # (16)
-        self.integral = self.integral + dt * e
+        e = [q[i] - qn[i] for i in range(3)]
+        desired = [qddn[i] - self.D * (qd[i] - qdn[i]) - self.P * e[i]
+                   - 0.5 * self.I * self.integral[i] for i in range(3)]  # (16)
+        self.integral = [self.integral[i] + dt * e[i] for i in range(3)]
         n = self.step_index
         k_n = g.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
-        alpha_raw = alpha = xi = float("nan")
+        alpha_raw = alpha = xi = math.nan
         lam = 1.0
         if self.prev_qd is None:  # no response observed yet: start from the desired value
-            self.x, target = desired.copy(), desired
+            self.x, target = list(desired), desired
         else:
-            realised = (qd - self.prev_qd) / dt
-            xi = float(np.linalg.norm(desired - realised))
+            realised = [(qd[i] - self.prev_qd[i]) / dt for i in range(3)]
+            gap = [desired[i] - realised[i] for i in range(3)]
+            xi = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
             lam = (1 + g.epsilon1) + (g.epsilon2 - 1 - g.epsilon1) * g.shape * xi / (
                 1 + g.shape * xi)
-            target = (1 - lam) * realised + lam * desired
-            u, d, v = self.svd.blend(q[0], q[1])
-            c = u.T @ (target - realised)
-            cmax = float(np.abs(c).max())
-            alpha_raw = k_n * float(d.min()) / (math.sqrt(3.0) * cmax) if cmax > 0 else 0.0
+            target = [(1 - lam) * realised[i] + lam * desired[i] for i in range(3)]
+            u, d, v = (a.tolist() for a in self.svd.blend(q[0], q[1]))
+            err = [target[i] - realised[i] for i in range(3)]
+            c = [u[0][k] * err[0] + u[1][k] * err[1] + u[2][k] * err[2] for k in range(3)]  # (9)
+            cmax = max(abs(c[0]), abs(c[1]), abs(c[2]))
+            alpha_raw = k_n * min(d) / (math.sqrt(3.0) * cmax) if cmax > 0 else 0.0
             if self.buffer is None:
                 self.buffer = alpha_raw / (1 - g.beta)
             if g.buffer_order == "refresh_first":
@@ -137,18 +138,20 @@ class FptSvd:
             else:
                 alpha = (1 - g.beta) * self.buffer
                 self.buffer = g.beta * self.buffer + alpha_raw
-            self.x = self.x + alpha * (v @ (c / d))
-        self.prev_qd = qd
+            scaled = [c[k] / d[k] for k in range(3)]  # (8): Σ_l D_ll⁻¹ c_l v^(l)
+            self.x = [self.x[i] + alpha * (v[i][0] * scaled[0] + v[i][1] * scaled[1]
+                                           + v[i][2] * scaled[2]) for i in range(3)]
+        self.prev_qd = tuple(qd)
         self.step_index += 1
-        out = not np.all(np.isfinite(self.x)) or float(np.abs(self.x).max()) > g.x_limit
+        out = not all(math.isfinite(x) for x in self.x) or max(map(abs, self.x)) > g.x_limit
         if out:
-            self.x = desired.copy()  # restart the iteration from the prescription
-        effort = g.model_gain * self.x + g.model_offset
-        if float(np.abs(effort).max()) > g.effort_limit:
+            self.x = list(desired)  # restart the iteration from the prescription
+        effort = [g.model_gain * x + g.model_offset for x in self.x]
+        if max(map(abs, effort)) > g.effort_limit:
             out = True
-            effort = np.clip(effort, -g.effort_limit, g.effort_limit)
+            effort = [min(g.effort_limit, max(-g.effort_limit, f)) for f in effort]
         self.out_of_region_count += int(out)
         internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lam, "K_n": k_n,
                      "xi": xi, "deformed_1": self.x[0], "deformed_2": self.x[1],
                      "deformed_3": self.x[2], "out_of_region": float(out)}
-        return LawOutput(effort, qn, qdn, target, internals)
+        return LawOutput(np.array(effort), qn, qdn, np.array(target), internals)

@@ -48,6 +48,8 @@ class SvdGrid:
         self.u, self.d, self.v = np.array(us), np.array(ds), np.array(vs)
         if align:
             self._align_grid(n)
+        count = len(self.points)  # rows [U (9) | D (3) | V (9)]: one product blends all three
+        self._stacked = np.hstack([self.u.reshape(count, 9), self.d, self.v.reshape(count, 9)])
 
     def _align_grid(self, n: int) -> None:
         start = int(np.argmin(np.sum(self.points**2, axis=1)))  # the point nearest (0, 0)
@@ -70,5 +72,5 @@ class SvdGrid:
 
     def blend(self, q1: float, q2: float):
         """(U, D, V) at (q1, q2): the weighted averages of the grid's aligned factors."""
-        w = self.weights(q1, q2)
-        return (np.tensordot(w, self.u, 1), w @ self.d, np.tensordot(w, self.v, 1))
+        mixed = self.weights(q1, q2) @ self._stacked  # one product for U, D and V
+        return mixed[:9].reshape(3, 3), mixed[9:12], mixed[12:].reshape(3, 3)
