@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import struct
 
-import numpy as np
-
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
 
@@ -31,7 +29,8 @@ def stamp_ns(data: bytes) -> int:
 
 
 def decode_joint_state(data: bytes):
-    """(stamp_ns, names, position, velocity, effort) of a sensor_msgs/JointState."""
+    """(stamp_ns, names, position, velocity, effort) of a sensor_msgs/JointState; the three
+    arrays as tuples of floats."""
     _check_header(data)
     try:
         sec, nanosec = _TIME.unpack_from(data, 4)
@@ -54,7 +53,7 @@ def decode_joint_state(data: bytes):
             offset += 4
             if count:
                 offset += -(offset - 4) % 8
-            arrays.append(np.frombuffer(data, "<f8", count, offset))
+            arrays.append(struct.unpack_from(f"<{count}d", data, offset))
             offset += 8 * count
     except (struct.error, ValueError) as err:
         raise CdrError(f"truncated JointState: {err}") from None

@@ -119,13 +119,19 @@ class _Collector:
                           np.array(self.stamp, dtype=np.int64), raw=self.raw)
         if self.type != JOINT_STATE:
             return out
+        distinct = {row_names for row_names, _ in self.rows}
         names: list[str] = []
-        for row_names, _ in self.rows:
+        for row_names in dict.fromkeys(row_names for row_names, _ in self.rows):
             names += [x for x in row_names if x not in names]
         out.names = tuple(names)
-        index = {name: i for i, name in enumerate(names)}
         for k, fname in enumerate(("position", "velocity", "effort")):
+            lengths = {len(arrays[k]) for _, arrays in self.rows}
+            if len(distinct) == 1 and lengths == {len(names)}:  # the usual case: one stack
+                out.arrays[fname] = np.array([arrays[k] for _, arrays in self.rows],
+                                             dtype=float).reshape(n, len(names))
+                continue
             table = np.full((n, len(names)), np.nan)
+            index = {name: i for i, name in enumerate(names)}
             for i, (row_names, arrays) in enumerate(self.rows):
                 values = arrays[k]
                 if len(values) == len(row_names):

@@ -33,7 +33,8 @@ GRAPH_TOPICS = {
     "/controller/internals": ("sensor_msgs/msg/JointState", True),
     "/clock": ("rosgraph_msgs/msg/Clock", False),
 }
-SKIPPED = {"/rosout", "/parameter_events"}  # recorded only when asked for by name
+SKIPPED = {"/rosout", "/parameter_events"}
+RECORDER_DEPTH = 10000  # recorded only when asked for by name
 
 
 def message_class(type_name: str):
@@ -63,6 +64,7 @@ class RecorderNode(Node):
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}
+        self._clock = self.get_clock()  # ROS time: simulated with use_sim_time
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         for topic, (type_name, transient) in GRAPH_TOPICS.items():
@@ -84,11 +86,20 @@ class RecorderNode(Node):
             return
         reliable = all(q["reliability"] == "reliable" for q in offered)
         transient = all(q["durability"] == "transient_local" for q in offered)
-        qos = graph_qos(transient_local=transient) if reliable else QoSProfile(
-            depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+        # a deep reader history absorbs bursts while the callback catches up
+        qos = graph_qos(RECORDER_DEPTH, transient_local=transient) if reliable else QoSProfile(
+            depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.VOLATILE)
         self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos, raw=True)
+            cls, topic, lambda data, topic=topic: self._on_callback(topic, data), qos, raw=True)
+
+    def _on_callback(self, topic: str, data: bytes) -> None:
+        """One message from the executor, then whatever else is waiting on that topic: an
+        event the executor lost (or merged) cannot leave a message behind, and bursts are
+        taken in one go."""
+        log_time = self._clock.now().nanoseconds
+        self._on_message(topic, data, log_time)
+        self._take_all(topic, self.subscriptions_by_topic[topic], log_time)
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -105,8 +116,9 @@ class RecorderNode(Node):
             if offered:
                 self._subscribe(topic, types[0], offered)
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        log_time = self.get_clock().now().nanoseconds
+    def _on_message(self, topic: str, data: bytes, log_time: int | None = None) -> None:
+        if log_time is None:
+            log_time = self._clock.now().nanoseconds
         publish_time = None
         if self._headers.get(topic):
             try:
@@ -115,21 +127,23 @@ class RecorderNode(Node):
                 pass
         self.bag.write(topic, data, log_time, publish_time)
 
+    def _take_all(self, topic: str, sub, log_time: int | None = None) -> int:
+        """Take every waiting message; they all arrived by ``log_time`` (default: now)."""
+        taken = 0
+        while True:
+            try:
+                with sub.handle:
+                    result = sub.handle.take_message(sub.msg_type, sub.raw)
+            except Exception:  # noqa: BLE001 (a destroyed handle at shutdown)
+                return taken
+            if result is None or result[0] is None:
+                return taken
+            self._on_message(topic, result[0], log_time)
+            taken += 1
+
     def drain(self) -> int:
         """Take what the middleware already holds for us; returns how many were taken."""
-        taken = 0
-        for topic, sub in self.subscriptions_by_topic.items():
-            while True:
-                try:
-                    with sub.handle:
-                        result = sub.handle.take_message(sub.msg_type, sub.raw)
-                except Exception:  # noqa: BLE001 (a destroyed handle at shutdown)
-                    break
-                if result is None or result[0] is None:
-                    break
-                self._on_message(topic, result[0])
-                taken += 1
-        return taken
+        return sum(self._take_all(t, s) for t, s in self.subscriptions_by_topic.items())
 
     def shutdown_hook(self) -> None:
         started = time.monotonic()

@@ -9,6 +9,7 @@ every dt with the latest command held (zero-order hold).
 from __future__ import annotations
 
 import math
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -343,6 +344,9 @@ class PlantNode(Node):
         self.get_logger().info(f"plant: peers present, starting ({self.run.sync})")
         self._publish_state()
         if self.run.sync == "realtime":
+            # The loop thread must get the GIL as soon as it wakes, not after the default 5 ms
+            # switch interval of a busy executor thread.
+            sys.setswitchinterval(1e-4)
             self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
             self._thread.start()
 

@@ -100,9 +100,10 @@ EXECUTORS = ("single", "events")
 
 
 def make_executor(context):
-    """The executor named by LAB_EXECUTOR: 'single' (SingleThreadedExecutor, the default) or
+    """The executor named by LAB_EXECUTOR: 'events' (rclpy.experimental.EventsExecutor, the
+    default: about twice the lockstep speed, see scripts/bench.sh graph) or 'single'
     'events' (rclpy.experimental.EventsExecutor); scripts/bench.sh compares the two."""
-    choice = os.environ.get("LAB_EXECUTOR", "single")
+    choice = os.environ.get("LAB_EXECUTOR", "events")
     if choice == "events":
         from rclpy.experimental import EventsExecutor
 
