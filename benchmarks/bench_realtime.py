@@ -10,23 +10,48 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 from pkg_mcap.experiment import run_experiment
 
 
+def machine_floor(duration: float) -> float:
+    """Share of 1 ms deadlines a bare sleep loop (no ROS, no work) misses by > 0.5 ms: what
+    this machine's scheduler allows at best."""
+    n = int(duration * 1000)
+    start = time.perf_counter_ns()
+    late = 0
+    for k in range(n):
+        deadline = start + (k + 1) * 1_000_000
+        remaining = deadline - time.perf_counter_ns()
+        if remaining > 0:
+            time.sleep(remaining / 1e9)
+        late += time.perf_counter_ns() - deadline > 500_000
+    return 100.0 * late / n
+
+
 def parse(log: str) -> tuple[str, float, float]:
-    summary = re.search(r"done: (.*)", log).group(1)
+    found = re.search(r"done: (.*)", log)
+    if found is None:
+        raise RuntimeError("the plant did not finish:\n" + log[-2000:])
+    summary = found.group(1)
     late = float(re.search(r"late \d+ \(([\d.]+) %\)", summary).group(1))
     fresh = float(re.search(r"answered in their period ([\d.]+) %", summary).group(1))
     return summary, late, fresh
 
 
-def report(label: str, log: str) -> None:
-    summary, late, fresh = parse(log)
+def report(label: str, log: str, floor: float) -> None:
+    try:
+        summary, late, fresh = parse(log)
+    except RuntimeError:
+        failure = re.search(r"\[ERROR\].*?plant: (.*)", log)
+        print(f"{label}: the run FAILED: {failure.group(1) if failure else log[-500:]}")
+        return
     print(f"{label}: {summary}")
-    print(f"  late share {late:.2f} % (target <= 1 %: ratio {1 / max(late, 1e-9):.2f}); "
-          f"answered in period {fresh:.2f} % (target >= 99 %: ratio {fresh / 99:.3f})")
+    print(f"  late share {late:.2f} % (target <= 1 %: ratio {1 / max(late, 1e-9):.2f}; "
+          f"machine floor {floor:.2f} %); answered in period {fresh:.2f} % (target >= 99 %: "
+          f"ratio {fresh / 99:.3f})")
 
 
 def plant_and_controller(law: str, duration: float) -> str:
@@ -45,8 +70,11 @@ def plant_and_controller(law: str, duration: float) -> str:
 
 
 def main(duration: float = 10.0) -> None:
+    floor = machine_floor(duration)
+    print(f"machine floor: a bare 1 kHz sleep loop is late by > 0.5 ms in {floor:.2f} % of "
+          "its periods")
     for law in ("slotine_li", "fpt_svd"):
-        report(f"plant + {law} controller", plant_and_controller(law, duration))
+        report(f"plant + {law} controller", plant_and_controller(law, duration), floor)
         with tempfile.TemporaryDirectory() as tmp:
             result = run_experiment("friction", law, "realtime", duration, Path(tmp) / "run",
                                     log=lambda m: None)
@@ -54,7 +82,7 @@ def main(duration: float = 10.0) -> None:
         if result.code != 0:
             print(f"full graph {law}: run failed ({result.failed})")
             continue
-        report(f"full graph with recording, {law}", log)
+        report(f"full graph with recording, {law}", log, floor)
 
 
 if __name__ == "__main__":
