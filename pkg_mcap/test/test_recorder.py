@@ -104,3 +104,38 @@ def test_sigkill_keeps_what_is_older_than_a_flush_period(ros_context, tmp_path):
     js = bag["/joint_states"]
     assert len(js) >= 300
     np.testing.assert_array_equal(js.signal("position", "a")[:300], np.arange(300))
+
+
+def test_topics_that_appear_later_are_picked_up(ros_context, tmp_path):
+    from pkg_mcap.recorder_node import RecorderNode
+    from rostest_util import params
+    from std_msgs.msg import String
+
+    recorder = RecorderNode(context=ros_context, parameter_overrides=params(
+        output=str(tmp_path / "bag"), discovery_period=0.05))
+    late = Node("late_talker", context=ros_context)
+    with spinning(ros_context, recorder, late):
+        wait_until(lambda: "/joint_states" in recorder.subscriptions_by_topic, 10, "start-up")
+        pub = late.create_publisher(String, "/appeared_later", graph_qos())
+        wait_until(lambda: pub.get_subscription_count() >= 1, 30, "the recorder to subscribe")
+        for i in range(20):
+            pub.publish(String(data=f"hello {i}"))
+        assert pub.wait_for_all_acked(Duration(seconds=10))
+        recorder.shutdown_hook()
+    bag = read_bag(tmp_path / "bag")
+    series = bag["/appeared_later"]
+    assert series.type == "std_msgs/msg/String" and len(series) == 20
+    with Reader(tmp_path / "bag") as reader:
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        texts = [typestore.deserialize_cdr(raw, c.msgtype).data
+                 for c, _, raw in reader.messages() if c.topic == "/appeared_later"]
+    assert texts == [f"hello {i}" for i in range(20)]
+
+
+def test_chunks_are_zstd_compressed_by_default(ros_context, tmp_path):
+    from mcap.reader import make_reader
+
+    record_lockstep_run(ros_context, tmp_path / "run", duration=0.05)
+    with open(next((tmp_path / "run").glob("*.mcap")), "rb") as f:
+        chunks = make_reader(f).get_summary().chunk_indexes
+    assert chunks and all(c.compression == "zstd" for c in chunks)

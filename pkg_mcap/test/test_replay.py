@@ -66,3 +66,22 @@ def test_replay_of_a_missing_bag_exits_2(ros_domain, tmp_path):
     proc = run_module("pkg_mcap.replay_node", "-p", f"bag:={tmp_path / 'none'}", timeout=30)
     assert proc.returncode == 2 and "no such file" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_start_offset_rate_and_clock(ros_context, recorded):
+    from rosgraph_msgs.msg import Clock
+
+    got, clock = [], []
+    listener = Node("listener", context=ros_context)
+    listener.create_subscription(JointState, "/joint_states", got.append, graph_qos())
+    listener.create_subscription(Clock, "/clock", clock.append, 10)
+    replay = ReplayNode(context=ros_context, parameter_overrides=params(
+        bag=str(recorded), rate=2.0, start_offset=0.1, topics=["/joint_states"],
+        wait_for_subscribers=1))
+    with spinning(ros_context, replay, listener):
+        wait_until(replay.done.done, 30, "the replay to finish")
+        wait_until(lambda: len(got) >= 200, 5, "the messages after the offset")
+    bag = read_bag(recorded)["/joint_states"]
+    kept = bag.log_time >= bag.log_time[0] + 100_000_000
+    assert [stamp_to_ns(m.header.stamp) for m in got] == bag.stamp[kept].tolist()
+    assert clock and stamp_to_ns(clock[-1].clock) == int(bag.log_time[-1])

@@ -15,6 +15,7 @@ import sys
 import rclpy
 import yaml
 from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
 from .ros_io import set_default_environment
@@ -39,7 +40,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     set_default_environment()
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(args=[], context=context)  # our argv is NAME:=VALUE, not ROS arguments
     node = rclpy.create_node("param_client", context=context)
     try:
         service = f"/{args.node.lstrip('/')}/set_parameters"
@@ -50,7 +51,9 @@ def main(argv=None) -> int:
         request = SetParameters.Request(parameters=[p.to_parameter_msg()
                                                     for p in args.assignments])
         future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=args.timeout)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.spin_until_future_complete(future, timeout_sec=args.timeout)
         if not future.done():
             print(f"error: {service} did not answer within {args.timeout} s", file=sys.stderr)
             return 3

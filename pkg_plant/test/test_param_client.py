@@ -1,0 +1,36 @@
+"""param_client (scripts/set_param.sh): set a parameter of a running node from a script."""
+
+import subprocess
+import sys
+
+from rostest_util import run_module, start_module
+
+
+def set_param(*args, timeout=60):
+    return subprocess.run([sys.executable, "-m", "pkg_plant.param_client", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_set_accept_refuse_and_missing_node(ros_domain):
+    controller = start_module("pkg_controllers.controller_node")
+    try:
+        ok = set_param("controller", "law:=fpt_svd", "fpt_svd.K:=15.0")
+        assert ok.returncode == 0, ok.stderr
+        assert "set controller law = 'fpt_svd'" in ok.stdout
+        refused = set_param("controller", "law:=pid")
+        assert refused.returncode == 1
+        assert "slotine_li, slotine_li_fixed, fpt_svd" in refused.stderr
+        bad_vector = set_param("controller", "slotine_li.gamma:=[0.1, 0.1]")
+        assert bad_vector.returncode == 1 and "slotine_li.gamma" in bad_vector.stderr
+    finally:
+        controller.terminate()
+        controller.wait(timeout=30)
+    missing = set_param("nobody", "x:=1", "--timeout", "1")
+    assert missing.returncode == 3 and "/nobody/set_parameters" in missing.stderr
+
+
+def test_malformed_assignment_is_a_usage_error(ros_domain):
+    proc = run_module("pkg_plant.param_client")  # no arguments at all
+    assert proc.returncode == 2
+    proc = set_param("controller", "law=fpt_svd")
+    assert proc.returncode == 2 and "NAME:=VALUE" in proc.stderr
