@@ -244,13 +244,14 @@ class PlantNode(Node):
         """Integrate state n -> n+1; publish friction of n and state n+1. False when done."""
         self.drive = self._saturate(drive)
         result = self.stepper.step(self.state, self.drive, disturbance, self.run.dt)
-        self.pub_friction.publish(joint_state(
-            self._t_ns(), JOINT_NAMES, self.state.bristle_state, (), result.friction))
+        friction = joint_state(self._t_ns(), JOINT_NAMES, self.state.bristle_state, (),
+                               result.friction)
         nxt = result.state
         values = nxt.q + nxt.qd + nxt.bristle_state
         if not all(math.isfinite(v) for v in values) or \
                 max(map(abs, nxt.qd)) > self.run.max_velocity or \
                 max(map(abs, nxt.q)) > self.run.max_position:
+            self.pub_friction.publish(friction)
             self._finish(EXIT_FAILURE, (
                 f"state left its bounds after step {self.step} (t={self.step * self.run.dt:.3f}"
                 f" s): q={list(nxt.q)}, qd={list(nxt.qd)}, z={list(nxt.bristle_state)}; "
@@ -258,13 +259,16 @@ class PlantNode(Node):
             return False
         self.state = nxt
         self.step += 1
+        done = bool(self.run.total_states) and self.step >= self.run.total_states
         if self.step % self._progress_steps == 0:
             self.get_logger().info(f"plant: t={self.step * self.run.dt:.1f} s of "
                                    f"{self.run.duration or 'unbounded'} s")
-        if self.run.total_states and self.step >= self.run.total_states:
+        if not done:
+            self._publish_state()  # first: the controller is waiting for it
+        self.pub_friction.publish(friction)  # ground truth for the recorder only
+        if done:
             self._finish(EXIT_OK, None)
             return False
-        self._publish_state()
         return True
 
     def _try_lockstep_step(self) -> None:
