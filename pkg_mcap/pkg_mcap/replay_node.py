@@ -119,8 +119,9 @@ class ReplayNode(Node):
             if self.values["loop"]:
                 self.index, self.play_start = 0, time.monotonic()
             else:
-                for pub in self.pubs.values():
-                    pub.wait_for_all_acked(Duration(seconds=2))
+                for pub in [*self.pubs.values(), self.clock_pub]:
+                    if pub is not None:
+                        pub.wait_for_all_acked(Duration(seconds=2))
                 self.get_logger().info(f"replay: done, {self.published} messages published")
                 self.done.set_result(EXIT_OK)
 

@@ -71,6 +71,8 @@ def test_replay_of_a_missing_bag_exits_2(ros_domain, tmp_path):
 def test_start_offset_rate_and_clock(ros_context, recorded):
     from rosgraph_msgs.msg import Clock
 
+    bag = read_bag(recorded)["/joint_states"]
+    kept = bag.log_time >= bag.log_time[0] + 100_000_000  # the recording's own log times
     got, clock = [], []
     listener = Node("listener", context=ros_context)
     listener.create_subscription(JointState, "/joint_states", got.append, graph_qos())
@@ -80,8 +82,8 @@ def test_start_offset_rate_and_clock(ros_context, recorded):
         wait_for_subscribers=1))
     with spinning(ros_context, replay, listener):
         wait_until(replay.done.done, 30, "the replay to finish")
-        wait_until(lambda: len(got) >= 200, 5, "the messages after the offset")
-    bag = read_bag(recorded)["/joint_states"]
-    kept = bag.log_time >= bag.log_time[0] + 100_000_000
+        wait_until(lambda: len(got) >= kept.sum(), 5, "the messages after the offset")
+        wait_until(lambda: clock and stamp_to_ns(clock[-1].clock) == int(bag.log_time[-1]), 5,
+                   "the last /clock")
     assert [stamp_to_ns(m.header.stamp) for m in got] == bag.stamp[kept].tolist()
-    assert clock and stamp_to_ns(clock[-1].clock) == int(bag.log_time[-1])
+    assert 0 < kept.sum() < len(bag)
