@@ -40,6 +40,7 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")
     rows = {k: [] for k in keys}  # lists of tuples: cheaper per step than array writes
+    appends = [rows[k].append for k in keys]
     internals_rows = []
     state = initial
     law.reset(0.0, state.q, state.qd)
@@ -54,9 +55,15 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
         drive, _ = saturate(out.effort, effort_limit)
         dist = tuple(disturbance(t)) if disturbance is not None else zero
         result = stepper.step(state, drive, dist, dt)
-        for key, value in zip(keys, (state.q, state.qd, drive, dist, result.friction,
-                                     state.bristle_state, out.q_nominal, out.qd_nominal)):
-            rows[key].append(value)
+        add_q, add_qd, add_drive, add_dist, add_f, add_z, add_qn, add_qdn = appends
+        add_q(state.q)
+        add_qd(state.qd)
+        add_drive(drive)
+        add_dist(dist)
+        add_f(result.friction)
+        add_z(state.bristle_state)
+        add_qn(out.q_nominal)
+        add_qdn(out.qd_nominal)
         internals_rows.append(out.internals)
         state = result.state
         if progress is not None and (n + 1) % 1000 == 0:

@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
 from pkg_plant.params import (
     ParameterError,
     PlantParams,
@@ -43,6 +42,7 @@ from .trajectory import NominalTrajectory
 # 'use_first': α = (1-β) buf_n, then buf_{n+1} = β buf_n + α_n, the literal order of the text;
 # it applies the α of the previous step to the current c, so the step is no longer bounded by K.
 BUFFER_ORDERS = ("refresh_first", "use_first")
+SQRT3 = math.sqrt(3.0)
 
 
 @dataclass(frozen=True)
@@ -99,7 +99,7 @@ class FptSvd:
 
     def reset(self, t: float, q, qd) -> None:
         self.step_index = 0
-        self.integral = [0.0, 0.0, 0.0]
+        self.integral = (0.0, 0.0, 0.0)
         self.prev_qd = None
         self.x = None
         self.buffer = None
@@ -107,29 +107,36 @@ class FptSvd:
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         g = self.config.gains
-        qn, qdn, qddn = self.config.trajectory.sample(t)
-        e = [q[i] - qn[i] for i in range(3)]
-        desired = [qddn[i] - self.D * (qd[i] - qdn[i]) - self.P * e[i]
-                   - 0.5 * self.I * self.integral[i] for i in range(3)]  # (16)
-        self.integral = [self.integral[i] + dt * e[i] for i in range(3)]
+        (n1, n2, n3), qdn, (a1, a2, a3) = self.config.trajectory.sample(t)
+        e1, e2, e3 = q[0] - n1, q[1] - n2, q[2] - n3
+        i1, i2, i3 = self.integral
+        P, D, half_i = self.P, self.D, 0.5 * self.I
+        desired = (a1 - D * (qd[0] - qdn[0]) - P * e1 - half_i * i1,  # (16)
+                   a2 - D * (qd[1] - qdn[1]) - P * e2 - half_i * i2,
+                   a3 - D * (qd[2] - qdn[2]) - P * e3 - half_i * i3)
+        self.integral = (i1 + dt * e1, i2 + dt * e2, i3 + dt * e3)
         n = self.step_index
         k_n = g.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
         alpha_raw = alpha = xi = math.nan
         lam = 1.0
         if self.prev_qd is None:  # no response observed yet: start from the desired value
-            self.x, target = list(desired), desired
+            x, target = desired, desired
         else:
-            realised = [(qd[i] - self.prev_qd[i]) / dt for i in range(3)]
-            gap = [desired[i] - realised[i] for i in range(3)]
-            xi = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+            p = self.prev_qd
+            r1, r2, r3 = (qd[0] - p[0]) / dt, (qd[1] - p[1]) / dt, (qd[2] - p[2]) / dt
+            g1, g2, g3 = desired[0] - r1, desired[1] - r2, desired[2] - r3
+            xi = math.sqrt(g1 * g1 + g2 * g2 + g3 * g3)
             lam = (1 + g.epsilon1) + (g.epsilon2 - 1 - g.epsilon1) * g.shape * xi / (
                 1 + g.shape * xi)
-            target = [(1 - lam) * realised[i] + lam * desired[i] for i in range(3)]
-            u, d, v = (a.tolist() for a in self.svd.blend(q[0], q[1]))
-            err = [target[i] - realised[i] for i in range(3)]
-            c = [u[0][k] * err[0] + u[1][k] * err[1] + u[2][k] * err[2] for k in range(3)]  # (9)
-            cmax = max(abs(c[0]), abs(c[1]), abs(c[2]))
-            alpha_raw = k_n * min(d) / (math.sqrt(3.0) * cmax) if cmax > 0 else 0.0
+            target = (r1 + lam * g1, r2 + lam * g2, r3 + lam * g3)  # (1-λ) q̈_r + λ q̈^d
+            d1, d2, d3 = lam * g1, lam * g2, lam * g3  # q̈^d* - q̈_r
+            (u11, u12, u13, u21, u22, u23, u31, u32, u33, s1, s2, s3,
+             v11, v12, v13, v21, v22, v23, v31, v32, v33) = self.svd.blend_flat(q[0], q[1])
+            c1 = u11 * d1 + u21 * d2 + u31 * d3  # c_l = u^(l)ᵀ (q̈^d* - q̈_r), (9)
+            c2 = u12 * d1 + u22 * d2 + u32 * d3
+            c3 = u13 * d1 + u23 * d2 + u33 * d3
+            cmax = max(abs(c1), abs(c2), abs(c3))
+            alpha_raw = k_n * min(s1, s2, s3) / (SQRT3 * cmax) if cmax > 0 else 0.0
             if self.buffer is None:
                 self.buffer = alpha_raw / (1 - g.beta)
             if g.buffer_order == "refresh_first":
@@ -138,20 +145,24 @@ class FptSvd:
             else:
                 alpha = (1 - g.beta) * self.buffer
                 self.buffer = g.beta * self.buffer + alpha_raw
-            scaled = [c[k] / d[k] for k in range(3)]  # (8): Σ_l D_ll⁻¹ c_l v^(l)
-            self.x = [self.x[i] + alpha * (v[i][0] * scaled[0] + v[i][1] * scaled[1]
-                                           + v[i][2] * scaled[2]) for i in range(3)]
-        self.prev_qd = tuple(qd)
+            w1, w2, w3 = alpha * c1 / s1, alpha * c2 / s2, alpha * c3 / s3  # (8)
+            x0, x1, x2 = self.x
+            x = (x0 + v11 * w1 + v12 * w2 + v13 * w3, x1 + v21 * w1 + v22 * w2 + v23 * w3,
+                 x2 + v31 * w1 + v32 * w2 + v33 * w3)
+        self.prev_qd = (qd[0], qd[1], qd[2])
         self.step_index += 1
-        out = not all(math.isfinite(x) for x in self.x) or max(map(abs, self.x)) > g.x_limit
+        out = not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])) \
+            or max(abs(x[0]), abs(x[1]), abs(x[2])) > g.x_limit
         if out:
-            self.x = list(desired)  # restart the iteration from the prescription
-        effort = [g.model_gain * x + g.model_offset for x in self.x]
-        if max(map(abs, effort)) > g.effort_limit:
+            x = desired  # restart the iteration from the prescription
+        self.x = x
+        gain, offset, limit = g.model_gain, g.model_offset, g.effort_limit
+        effort = (gain * x[0] + offset, gain * x[1] + offset, gain * x[2] + offset)
+        if max(abs(effort[0]), abs(effort[1]), abs(effort[2])) > limit:
             out = True
-            effort = [min(g.effort_limit, max(-g.effort_limit, f)) for f in effort]
-        self.out_of_region_count += int(out)
+            effort = tuple(min(limit, max(-limit, f)) for f in effort)
+        self.out_of_region_count += out
         internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lam, "K_n": k_n,
-                     "xi": xi, "deformed_1": self.x[0], "deformed_2": self.x[1],
-                     "deformed_3": self.x[2], "out_of_region": float(out)}
-        return LawOutput(np.array(effort), qn, qdn, np.array(target), internals)
+                     "xi": xi, "deformed_1": x[0], "deformed_2": x[1], "deformed_3": x[2],
+                     "out_of_region": float(out)}
+        return LawOutput(effort, (n1, n2, n3), qdn, target, internals)

@@ -14,10 +14,10 @@ import numpy as np
 
 @dataclass(frozen=True)
 class LawOutput:
-    effort: np.ndarray  # Q_n, generalized forces [N·m, N·m, N]
+    effort: tuple | np.ndarray  # Q_n, generalized forces [N·m, N·m, N]
     q_nominal: tuple  # q^N(t_n)
     qd_nominal: tuple  # q̇^N(t_n)
-    qdd_demand: np.ndarray  # the acceleration the law asked for (v̇ or q̈^{d*})
+    qdd_demand: tuple | np.ndarray  # the acceleration the law asked for (v̇ or q̈^{d*})
     internals: dict  # name -> float, the law's internal variables at t_n
 
 

@@ -55,24 +55,30 @@ class SlotineLi:
     def __init__(self, config: SlotineLiConfig):
         self.config = config.validate()
         self.name = "slotine_li" if config.adapt else "slotine_li_fixed"
-        self._gain_inv = 1.0 / np.asarray(config.gains.gamma)
-        self.p_hat = model.parameter_vector(config.estimate)
+        self._gain_inv = tuple(1.0 / g for g in config.gains.gamma)  # G⁻¹ (diagonal)
+        self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
-        self.p_hat = model.parameter_vector(self.config.estimate)
+        self.p_hat = tuple(model.parameter_vector(self.config.estimate).tolist())
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        cfg, lam = self.config, self.config.gains.lam
+        cfg, lam, kd = self.config, self.config.gains.lam, self.config.gains.kd
         qn, qdn, qddn = cfg.trajectory.sample(t)
-        e = np.subtract(q, qn)
-        ed = np.subtract(qd, qdn)
-        s = ed + lam * e
-        v = np.asarray(qdn) - lam * e
-        vd = np.asarray(qddn) - lam * ed
-        y = model.regressor(q, qd, v, vd, cfg.estimate, cfg.variant)
-        effort = y @ self.p_hat - cfg.gains.kd * s  # eq (3)
-        internals = {"p_hat_1": self.p_hat[0], "p_hat_2": self.p_hat[1],
-                     "p_hat_3": self.p_hat[2], "S_1": s[0], "S_2": s[1], "S_3": s[2]}
-        if cfg.adapt:
-            self.p_hat = self.p_hat - dt * self._gain_inv * (y.T @ s)
-        return LawOutput(effort, qn, qdn, vd, internals)
+        e = [q[i] - qn[i] for i in range(3)]
+        ed = [qd[i] - qdn[i] for i in range(3)]
+        s = [ed[i] + lam * e[i] for i in range(3)]
+        v = [qdn[i] - lam * e[i] for i in range(3)]
+        vd = [qddn[i] - lam * ed[i] for i in range(3)]
+        y11, y22, y31, y32, y33 = model.regressor_entries(q, qd, v, vd, cfg.estimate,
+                                                          cfg.variant)
+        p1, p2, p3 = self.p_hat
+        effort = np.array([y11 * p1 - kd * s[0], y22 * p2 - kd * s[1],
+                           y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2]])  # eq (3)
+        internals = {"p_hat_1": p1, "p_hat_2": p2, "p_hat_3": p3,
+                     "S_1": s[0], "S_2": s[1], "S_3": s[2]}
+        if cfg.adapt:  # dp̂/dt = -G⁻¹ Yᵀ S
+            ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])
+            g = self._gain_inv
+            self.p_hat = (p1 - dt * g[0] * ys[0], p2 - dt * g[1] * ys[1],
+                          p3 - dt * g[2] * ys[2])
+        return LawOutput(effort, qn, qdn, np.array(vd), internals)

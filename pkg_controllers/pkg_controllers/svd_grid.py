@@ -74,3 +74,7 @@ class SvdGrid:
         """(U, D, V) at (q1, q2): the weighted averages of the grid's aligned factors."""
         mixed = self.weights(q1, q2) @ self._stacked  # one product for U, D and V
         return mixed[:9].reshape(3, 3), mixed[9:12], mixed[12:].reshape(3, 3)
+
+    def blend_flat(self, q1: float, q2: float) -> list:
+        """U (row-major), D, V (row-major) at (q1, q2) as one flat list of 21 floats."""
+        return (self.weights(q1, q2) @ self._stacked).tolist()

@@ -108,8 +108,8 @@ def parameter_vector(p: PlantParams) -> np.ndarray:
     return np.array([p.m1, p.m2, p.M + p.m1 + p.m2])
 
 
-def regressor(q, qd, v, vd, p: PlantParams, model: str) -> np.ndarray:
-    """Y(q, q̇, v, v̇) with Y p = H v̇ + C v + g, the sum of eqs (13), (14) and (15).
+def regressor_entries(q, qd, v, vd, p: PlantParams, model: str):
+    """The non-zero entries (Y11, Y22, Y31, Y32, Y33) of Y(q, q̇, v, v̇), eqs (13)-(15).
 
     Only the geometry (L1, L2, g) of ``p`` is used: the masses are what Y multiplies.
     """
@@ -121,10 +121,15 @@ def regressor(q, qd, v, vd, p: PlantParams, model: str) -> np.ndarray:
     y22 = L2 * L2 * vd[1] - L2 * s2 * vd[2] - L2 * g * c2
     y31 = -L1 * s1 * vd[0] - L1 * c1 * qd[0] * v[0]  # (13) + (14), row 3
     y32 = -L2 * s2 * vd[1] - L2 * c2 * qd[1] * v[1]
-    y33 = vd[2]
     if model == "paper":  # (14), rows 1-2
         y11 -= L1 * c1 * (qd[2] * v[0] + qd[0] * v[2]) / 2.0
         y22 -= L2 * c2 * (qd[2] * v[1] + qd[1] * v[2]) / 2.0
     elif model != "lagrangian":
         raise ValueError(f"unknown model {model!r}; expected one of {', '.join(MODELS)}")
+    return y11, y22, y31, y32, vd[2]
+
+
+def regressor(q, qd, v, vd, p: PlantParams, model: str) -> np.ndarray:
+    """Y(q, q̇, v, v̇) with Y p = H v̇ + C v + g, the sum of eqs (13), (14) and (15)."""
+    y11, y22, y31, y32, y33 = regressor_entries(q, qd, v, vd, p, model)
     return np.array([[y11, 0.0, 0.0], [0.0, y22, 0.0], [y31, y32, y33]])

@@ -89,5 +89,8 @@ class PlantStepper:
 
 def saturate(drive, limit: float) -> tuple[tuple[float, float, float], bool]:
     """The drive clipped to ±limit per axle, and whether it had to be clipped."""
-    clipped = tuple(min(limit, max(-limit, float(v))) for v in drive)
-    return clipped, clipped != tuple(drive)
+    a, b, c = float(drive[0]), float(drive[1]), float(drive[2])
+    if -limit <= a <= limit and -limit <= b <= limit and -limit <= c <= limit:
+        return (a, b, c), False  # the usual case, without building a second tuple
+    return (min(limit, max(-limit, a)), min(limit, max(-limit, b)),
+            min(limit, max(-limit, c))), True
