@@ -21,6 +21,7 @@ from pkg_plant.ros_io import (
     run_node,
     stamp_to_ns,
 )
+from pkg_plant.stepper import saturate
 from rclpy.duration import Duration
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -146,12 +147,11 @@ class ControllerNode(Node):
             self.law.reset(t, q, qd)
             dt = self._values["nominal_dt"]
         out = self.law.update(t, dt, q, qd)
-        limit = self._values["effort_limit"]
-        effort = [min(limit, max(-limit, float(v))) for v in out.effort]
+        effort, _ = saturate(out.effort, self._values["effort_limit"])
         if not all(math.isfinite(v) for v in effort):
             self.get_logger().error(f"law {self.law.name} gave a non-finite command at t={t} s;"
                                     " sending zeros and restarting it")
-            effort = [0.0, 0.0, 0.0]
+            effort = (0.0, 0.0, 0.0)
             self._needs_reset = True
         if out.internals.get("out_of_region"):
             self.counts["out_of_region"] += 1

@@ -6,17 +6,15 @@ it finished) is read up to its last complete record and reported as truncated.
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import yaml
-from mcap.exceptions import McapError
 from mcap.records import Channel, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
 
-from .cdr import CdrError, decode_joint_state, stamp_ns
+from .cdr import decode_joint_state, stamp_ns
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -167,9 +165,8 @@ def read_bag(path, topics=None) -> Bag:
                     schemas[record.id] = record
                 elif isinstance(record, Footer):
                     footer = True
-        except (McapError, EOFError, struct.error, ValueError, CdrError, OSError) as err:
-            truncated, problem = True, f"{type(err).__name__}: {err}"
-        except Exception as err:  # zstd / lz4 errors on a chunk cut in the middle
+        except Exception as err:  # noqa: BLE001 (McapError, EOF, struct, CDR, and the zstd or
+            # lz4 errors of a chunk cut in the middle: all mean "the file ends here")
             truncated, problem = True, f"{type(err).__name__}: {err}"
         if not footer and not truncated:
             truncated, problem = True, "the file ends before its footer"

@@ -148,10 +148,11 @@ class PlantNode(Node):
         self.drive = ZERO3  # the command applied over the last step (published as effort)
         self.command = None  # lockstep: the answer for t_n; realtime: (stamp, effort) held
         self.disturbance = None
-        self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0, waits=0)
+        self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
         self.periods_ns: list[int] = []
         self._started_wall = None
         self._last_progress = time.monotonic()
+        self._last_resend = 0.0
         self._created = time.monotonic()
         self._lock = threading.Lock()
         self._thread = None
@@ -337,8 +338,8 @@ class PlantNode(Node):
             self._finish(EXIT_FAILURE, (
                 f"no {' and '.join(topics)} stamped t={self.step * self.run.dt:.3f} s "
                 f"for step {self.step} within command_timeout={self.run.command_timeout} s"))
-        elif waited > self.run.resend_period * (self.counts["waits"] + 1):
-            self.counts["waits"] += 1
+        elif now - max(self._last_progress, self._last_resend) > self.run.resend_period:
+            self._last_resend = now
             self.counts["resends"] += 1
             self._publish_state()  # an answer may have been lost before discovery completed
 
