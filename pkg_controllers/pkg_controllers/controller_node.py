@@ -95,7 +95,7 @@ class ControllerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         qos = graph_qos()
         out_qos = graph_qos(transient_local=True)  # a late recorder still gets them
-        self.pub_command = self.create_publisher(JointState, "/joint_commands", qos)
+        self.pub_command = self.create_publisher(JointState, "/joint_commands", out_qos)
         self.pub_reference = self.create_publisher(JointState, "/controller/reference", out_qos)
         self.pub_internals = self.create_publisher(JointState, "/controller/internals", out_qos)
         self.create_subscription(JointState, "/joint_states", self._on_state, qos)

@@ -1,9 +1,11 @@
 """recorder_node: writes every topic (or ``topics``) of the graph to a rosbag2 MCAP bag.
 
-Raw subscriptions: the CDR bytes go into the file as they arrive, never re-encoded. The graph's
-own topics are subscribed at start-up, before their publishers exist, so nothing is missed;
-others are picked up as they appear. Chunks are closed every ``flush_period`` of wall time, so a
-killed recorder keeps all but the last second. SIGINT/SIGTERM finish the file properly.
+Raw subscriptions: the CDR bytes go into the file as they arrive, never re-encoded. Topics are
+subscribed as their publishers appear, with the durability they offer. The lab's nodes all
+offer transient-local (keep-last 1000), so what they sent while matching was still under way
+is delivered too: nothing is missed at the start of a run. Chunks are closed every
+``flush_period`` of wall time, so a killed recorder keeps all but the last second.
+SIGINT/SIGTERM finish the file properly.
 """
 
 from __future__ import annotations
@@ -23,16 +25,6 @@ from .bag_writer import BagWriter, qos_dict
 from .cdr import CdrError, stamp_ns
 from .msgdefs import DefinitionError, has_header
 
-# type, transient_local: what the lab's nodes offer (pkg_plant/pkg_controllers/pkg_disturbance)
-GRAPH_TOPICS = {
-    "/joint_states": ("sensor_msgs/msg/JointState", False),
-    "/joint_commands": ("sensor_msgs/msg/JointState", False),
-    "/plant/friction": ("sensor_msgs/msg/JointState", False),
-    "/disturbance": ("sensor_msgs/msg/JointState", True),
-    "/controller/reference": ("sensor_msgs/msg/JointState", True),
-    "/controller/internals": ("sensor_msgs/msg/JointState", True),
-    "/clock": ("rosgraph_msgs/msg/Clock", False),
-}
 SKIPPED = {"/rosout", "/parameter_events"}
 RECORDER_DEPTH = 10000  # recorded only when asked for by name
 
@@ -48,7 +40,7 @@ class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
         v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
-                           "flush_period": 1.0, "discovery_period": 0.2,
+                           "flush_period": 1.0, "discovery_period": 0.05,
                            "chunk_size": 4 * 1024 * 1024})
         self.add_on_set_parameters_callback(
             lambda params: refuse("recorder parameters are fixed; restart to change them"))
@@ -67,9 +59,6 @@ class RecorderNode(Node):
         self._clock = self.get_clock()  # ROS time: simulated with use_sim_time
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        for topic, (type_name, transient) in GRAPH_TOPICS.items():
-            if not self.wanted or topic in self.wanted:
-                self._subscribe(topic, type_name, [qos_dict(True, transient)])
         self.create_timer(v["discovery_period"], self._discover, clock=wall)
         self.create_timer(v["flush_period"], self.bag.flush, clock=wall)
         self._discover()

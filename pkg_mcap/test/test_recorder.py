@@ -115,7 +115,6 @@ def test_topics_that_appear_later_are_picked_up(ros_context, tmp_path):
         output=str(tmp_path / "bag"), discovery_period=0.05))
     late = Node("late_talker", context=ros_context)
     with spinning(ros_context, recorder, late):
-        wait_until(lambda: "/joint_states" in recorder.subscriptions_by_topic, 10, "start-up")
         pub = late.create_publisher(String, "/appeared_later", graph_qos())
         wait_until(lambda: pub.get_subscription_count() >= 1, 30, "the recorder to subscribe")
         for i in range(20):

@@ -135,9 +135,12 @@ class PlantNode(Node):
         self.done = Future()
         self.failure: str | None = None  # why the run stopped early
         qos = graph_qos()
-        self.pub_state = self.create_publisher(JointState, "/joint_states", qos)
-        self.pub_friction = self.create_publisher(JointState, "/plant/friction", qos)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
+        # Transient-local outputs: a recorder that matches a moment after the start still
+        # receives the first messages; volatile subscribers (the controller) get no history.
+        out_qos = graph_qos(transient_local=True)
+        self.pub_state = self.create_publisher(JointState, "/joint_states", out_qos)
+        self.pub_friction = self.create_publisher(JointState, "/plant/friction", out_qos)
+        self.pub_clock = self.create_publisher(Clock, "/clock", out_qos)
         self.sub_command = self.create_subscription(
             JointState, "/joint_commands", self._on_command, qos)
         self.sub_disturbance = None
