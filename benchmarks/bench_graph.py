@@ -70,13 +70,32 @@ def graph_speed(executor: str, duration: float = 5.0) -> float:
     return float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
 
 
+def plant_and_controller_speed(executor: str, duration: float = 5.0) -> float:
+    """The same handshake without recorder and disturbance: what the two cores give the
+    critical path alone."""
+    env = {**os.environ, "LAB_EXECUTOR": executor}
+    controller = subprocess.Popen([sys.executable, "-m", "pkg_controllers.controller_node",
+                                   "--ros-args", "-p", "law:=fpt_svd"], env=env,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        plant = subprocess.run([sys.executable, "-m", "pkg_plant.plant_node", "--ros-args",
+                                "-p", f"duration:={duration}", "-p", "friction:=true"],
+                               env=env, capture_output=True, text=True, timeout=300)
+    finally:
+        controller.terminate()
+        controller.wait(timeout=30)
+    return float(re.search(r"\(([\d.]+)x real time\)", plant.stderr + plant.stdout).group(1))
+
+
 def main() -> None:
     for executor in ("single", "events"):
         limit_steps = round_trip_rate(executor)
         limit = limit_steps * 1e-3  # simulated seconds per wall second at dt = 1 ms
+        pair = plant_and_controller_speed(executor)
         speed = graph_speed(executor)
         print(f"executor {executor:6s}: bare round trip {limit_steps:,.0f}/s = {limit:.2f}x real "
-              f"time at dt=1 ms; full graph with recording {speed:.2f}x real time; "
+              f"time at dt=1 ms; plant + controller alone {pair:.2f}x (ratio to the limit "
+              f"{pair / limit:.2f}); full graph with recording {speed:.2f}x real time; "
               f"ratio to the limit {speed / limit:.2f} (target >= 0.75); "
               f"ratio to 2x real time {speed / 2:.2f}")
 
