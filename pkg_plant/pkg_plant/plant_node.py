@@ -12,7 +12,6 @@ import math
 import sys
 import threading
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from rclpy.duration import Duration
@@ -21,18 +20,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .params import (
-    JOINT_NAMES,
-    PAPER_FRICTION,
-    LuGreParams,
-    ParameterError,
-    PlantConfig,
-    PlantParams,
-    require_choice,
-    require_nonnegative,
-    require_positive,
-    require_vector,
-)
+from .params import JOINT_NAMES, ParameterError
 from .ros_io import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -46,80 +34,8 @@ from .ros_io import (
     run_node,
     stamp_to_ns,
 )
-from .stepper import ZERO3, PlantState, PlantStepper, saturate
-
-SYNC_MODES = ("lockstep", "realtime")
-LUGRE_FIELDS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction", "stribeck_velocity")
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """How the node runs the stepper (everything that is not physics)."""
-
-    sync: str = "lockstep"  # 'lockstep' | 'realtime'
-    duration: float = 20.0  # simulated time to run [s]; 0 runs until stopped
-    dt: float = 0.001  # integration step [s]
-    use_disturbance: bool = False  # wait for / apply /disturbance
-    command_timeout: float = 5.0  # lockstep: longest wait for an answer [s]
-    effort_limit: float = 1.0e5  # drive saturation per axle [N·m | N]
-    min_subscribers: int = 1  # matched /joint_states subscribers needed to start
-    start_timeout: float = 30.0  # longest wait for those peers [s]
-    resend_period: float = 1.0  # lockstep: republish an unanswered state after this [s]
-    max_velocity: float = 1.0e3  # |q̇| bound; beyond it the run fails [rad/s | m/s]
-    max_position: float = 1.0e4  # |q| bound [rad | m]
-    late_tolerance: float = 0.0005  # realtime: a period this late counts as late [s]
-
-    def validate(self) -> RunSettings:
-        require_choice("sync", self.sync, SYNC_MODES)
-        require_nonnegative("duration", self.duration)
-        require_positive("dt", self.dt)
-        if self.dt > 0.1:
-            raise ParameterError("dt", self.dt, "must be <= 0.1 s")
-        for name in ("command_timeout", "effort_limit", "start_timeout", "resend_period",
-                     "max_velocity", "max_position", "late_tolerance"):
-            require_positive(name, getattr(self, name))
-        if not isinstance(self.min_subscribers, int) or self.min_subscribers < 0:
-            raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
-        return self
-
-    @property
-    def dt_ns(self) -> int:
-        return round(self.dt * 1e9)
-
-    @property
-    def total_states(self) -> int:
-        """States to publish (duration/dt); 0 = unbounded."""
-        return round(self.duration / self.dt)
-
-
-def defaults() -> dict:
-    run, plant, init = RunSettings(), PlantParams(), (0.6, -0.4, 0.0)
-    values = {name: getattr(run, name) for name in RunSettings.__dataclass_fields__}
-    values.update(model="paper", friction=False)
-    values.update({name: getattr(plant, name) for name in PlantParams.__dataclass_fields__})
-    for name in LUGRE_FIELDS:
-        values[f"lugre.{name}"] = [getattr(axle, name) for axle in PAPER_FRICTION]
-    values.update({"initial_state.q": list(init), "initial_state.qd": [0.0] * 3,
-                   "initial_state.z": [0.0] * 3})
-    return values
-
-
-def configure(values: dict) -> tuple[RunSettings, PlantConfig, PlantState]:
-    """Parameter values -> validated structs; raises ParameterError."""
-    run = RunSettings(**{k: values[k] for k in RunSettings.__dataclass_fields__}).validate()
-    lugre = {name: require_vector(f"lugre.{name}", values[f"lugre.{name}"])
-             for name in LUGRE_FIELDS}
-    friction = tuple(LuGreParams(**{n: lugre[n][axle] for n in LUGRE_FIELDS})
-                     for axle in range(3))
-    if not isinstance(values["friction"], bool):
-        raise ParameterError("friction", values["friction"], "must be true or false")
-    config = PlantConfig(
-        params=PlantParams(**{k: values[k] for k in PlantParams.__dataclass_fields__}),
-        friction=friction, friction_enabled=values["friction"], model=values["model"],
-    ).validate()
-    initial = PlantState.make(values["initial_state.q"], values["initial_state.qd"],
-                              values["initial_state.z"])
-    return run, config, initial
+from .run_settings import configure, defaults
+from .stepper import ZERO3, PlantStepper, saturate
 
 
 class PlantNode(Node):
