@@ -12,6 +12,7 @@ import math
 import sys
 import threading
 import time
+from collections import deque
 
 import numpy as np
 from rclpy.duration import Duration
@@ -68,7 +69,8 @@ class PlantNode(Node):
         self.command = None  # lockstep: the answer for t_n; realtime: (stamp, effort) held
         self.disturbance = None
         self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
-        self.periods_ns: list[int] = []
+        # the last 10 min of realtime periods: bounded, since duration 0 runs until stopped
+        self.periods_ns: deque[int] = deque(maxlen=600_000)
         self._started_wall = None
         self._last_progress = time.monotonic()
         self._last_resend = 0.0
@@ -287,7 +289,8 @@ class PlantNode(Node):
                        f"refused {c['refused']}, stale {c['stale']}, resends {c['resends']}, "
                        f"saturated {c['saturated']}")
             if self.run.sync == "realtime" and self.periods_ns:
-                periods = np.array(self.periods_ns[1:] or self.periods_ns) / 1e6
+                periods = np.array(self.periods_ns)[1:] / 1e6 if len(self.periods_ns) > 1 else \
+                    np.array(self.periods_ns) / 1e6
                 summary += (f", periods median {np.median(periods):.3f} ms, "
                             f"p99 {np.percentile(periods, 99):.3f} ms, late {c['late']} "
                             f"({100 * c['late'] / max(1, self.step):.2f} %), answered in "
