@@ -14,8 +14,9 @@ import time
 from pathlib import Path
 
 import rclpy
-from pkg_mcap.experiment import run_experiment
-from pkg_plant.ros_io import graph_qos, joint_state, make_executor
+from pkg_bringup.experiment import run_experiment
+from pkg_common.messages import graph_qos, joint_state
+from pkg_common.runner import make_executor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 

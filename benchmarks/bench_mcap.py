@@ -13,13 +13,14 @@ import time
 from pathlib import Path
 
 import rclpy
+from pkg_analysis.analyze import analyse
+from pkg_common.messages import graph_qos, joint_state, ns_to_stamp
+from pkg_common.names import JOINT_NAMES
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.laws import ControllerConfig, make_law
-from pkg_mcap.analyze import analyse
 from pkg_mcap.bag_writer import BagWriter
 from pkg_mcap.reader import read_bag
-from pkg_plant.params import JOINT_NAMES, ROUGH_MODEL, PlantConfig
-from pkg_plant.ros_io import graph_qos, joint_state, ns_to_stamp
+from pkg_plant.params import ROUGH_MODEL, PlantConfig
 from pkg_plant.stepper import PlantState, PlantStepper
 from rclpy.duration import Duration
 from rclpy.node import Node

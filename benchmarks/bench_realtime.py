@@ -13,7 +13,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pkg_mcap.experiment import run_experiment
+from pkg_bringup.experiment import run_experiment
 
 
 def machine_floor(duration: float) -> float:

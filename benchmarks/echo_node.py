@@ -1,6 +1,7 @@
 """The bare rclpy limit: a node that answers every /bench/ping JointState on /bench/pong."""
 
-from pkg_plant.ros_io import graph_qos, run_node
+from pkg_common.messages import graph_qos
+from pkg_common.runner import run_node
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 

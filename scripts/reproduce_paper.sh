@@ -5,4 +5,4 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
-exec python -m pkg_mcap.study "$@"
+exec python -m pkg_bringup.study "$@"

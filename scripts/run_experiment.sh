@@ -3,8 +3,8 @@
 # Usage: scripts/run_experiment.sh --scenario NAME --law LAW [--sync lockstep|realtime]
 #                                  [--duration S] [--out DIR] [--domain N]
 #                                  [--param NODE:NAME:=VALUE ...]   (e.g. controller:fpt_svd.K:=10.0)
-# Scenarios: scenarios/*.yaml. Laws: slotine_li, slotine_li_fixed, fpt_svd.
+# Scenarios: pkg_bringup/config/*.yaml. Laws: slotine_li, slotine_li_fixed, fpt_svd.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
-exec python -m pkg_mcap.experiment "$@"
+exec python -m pkg_bringup.experiment "$@"

@@ -1,33 +1,64 @@
 #!/usr/bin/env bash
 # Creates .venv (Python 3.11) when missing, brings it up to date when requirements.txt changes,
-# and installs the project's packages in editable mode. Sourced by the other scripts.
+# installs the project's packages in editable mode and links their share files into .venv
+# (as colcon --symlink-install would), so that ament_index finds them. Sourced by the other
+# scripts and by users (`source scripts/setup_env.sh`): the caller's shell options are
+# restored at the end, so an interactive shell keeps its own (no `set -e` left behind).
+__lab_opts="$(set +o)"
 set -euo pipefail
-ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-VENV="$ROOT/.venv"
-PACKAGES=(pkg_plant pkg_controllers pkg_disturbance pkg_mcap)
-PY="${PYTHON:-python3.11}"
-command -v "$PY" >/dev/null 2>&1 || PY=python3
-
-if [ ! -x "$VENV/bin/python" ]; then
-  echo "setup: creating $VENV" >&2
-  "$PY" -m venv "$VENV"
-fi
-want="$(cat "$ROOT/requirements.txt" "${PACKAGES[@]/%//setup.py}" 2>/dev/null | sha256sum | cut -d' ' -f1)"
-stamp="$VENV/.project-stamp"
-if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
-  echo "setup: installing requirements.txt and the packages into .venv" >&2
-  log="$VENV/install.log"
-  if ! { "$VENV/bin/python" -m pip install --disable-pip-version-check -r "$ROOT/requirements.txt"
-         for pkg in "${PACKAGES[@]}"; do
-           (cd "$ROOT" && "$VENV/bin/python" -m pip install --disable-pip-version-check \
-             --no-deps --no-build-isolation -e "./$pkg")
-         done; } >"$log" 2>&1; then
-    grep -v '^WARNING: Location' "$log" | tail -n 30 >&2
-    echo "setup: failed; the whole pip log is $log" >&2
-    exit 1
+__lab_setup() {
+  local root venv py want stamp log pkg
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  venv="$root/.venv"
+  local packages=(pkg_common pkg_plant pkg_controllers pkg_disturbance pkg_mcap pkg_analysis
+                  pkg_bringup)
+  py="${PYTHON:-python3.11}"
+  command -v "$py" >/dev/null 2>&1 || py=python3
+  if [ ! -x "$venv/bin/python" ]; then
+    echo "setup: creating $venv" >&2
+    "$py" -m venv "$venv" || return 1
   fi
-  echo "$want" > "$stamp"
+  want="$(cd "$root" && cat requirements.txt ${packages[@]/%//setup.py} | sha256sum | cut -d' ' -f1)"
+  stamp="$venv/.project-stamp"
+  if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
+    echo "setup: installing requirements.txt and the packages into .venv" >&2
+    log="$venv/install.log"
+    if ! { "$venv/bin/python" -m pip install --disable-pip-version-check -r "$root/requirements.txt"
+           for pkg in "${packages[@]}"; do
+             (cd "$root" && "$venv/bin/python" -m pip install --disable-pip-version-check \
+               --no-deps --no-build-isolation -e "./$pkg")
+           done; } >"$log" 2>&1; then
+      grep -v '^WARNING: Location' "$log" | tail -n 30 >&2
+      echo "setup: failed; the whole pip log is $log" >&2
+      return 1
+    fi
+    echo "$want" > "$stamp"
+  fi
+  local index="$venv/share/ament_index/resource_index/packages"
+  mkdir -p "$index"
+  for pkg in "${packages[@]}"; do
+    : > "$index/$pkg"
+    mkdir -p "$venv/share/$pkg"
+    ln -sfn "$root/$pkg/package.xml" "$venv/share/$pkg/package.xml"
+    [ -d "$root/$pkg/config" ] && ln -sfn "$root/$pkg/config" "$venv/share/$pkg/config"
+  done
+  case ":${AMENT_PREFIX_PATH:-}:" in
+    *":$venv:"*) ;;
+    *) export AMENT_PREFIX_PATH="$venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}" ;;
+  esac
+  case ":$PATH:" in
+    *":$venv/bin:"*) ;;
+    *) export PATH="$venv/bin:$PATH" ;;
+  esac
+  export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
+  export MPLBACKEND="${MPLBACKEND:-Agg}"
+}
+if __lab_setup; then __lab_status=0; else __lab_status=$?; fi
+unset -f __lab_setup
+eval "$__lab_opts"
+unset __lab_opts
+if [ "$__lab_status" -ne 0 ]; then
+  unset __lab_status
+  return 1 2>/dev/null || exit 1
 fi
-export PATH="$VENV/bin:$PATH"
-export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
-export MPLBACKEND="${MPLBACKEND:-Agg}"
+unset __lab_status

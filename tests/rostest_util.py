@@ -9,8 +9,8 @@ import threading
 import time
 from contextlib import contextmanager
 
-from pkg_plant.params import JOINT_NAMES
-from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
+from pkg_common.messages import graph_qos, joint_state, stamp_to_ns
+from pkg_common.names import JOINT_NAMES
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState

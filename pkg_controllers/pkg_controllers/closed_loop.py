@@ -1,8 +1,10 @@
 """The closed loop in one process, without ROS: the oracle for the lockstep graph.
 
-Step n: the law answers the state at t_n, the plant integrates with that drive and the
-disturbance for t_n. Times are n·dt_ns integer nanoseconds, as the graph stamps them, so the
-two runs see bit-identical inputs.
+Step n: the :class:`LawRunner` answers the state at t_n (with the drive applied over the last
+step, as the state message carries it), then the plant's own protocol integrates with that
+command and the disturbance for t_n. Times are n·dt_ns integer nanoseconds, as the graph stamps
+them, and both sides are the graph's own classes, so the two runs are bit-identical. A state
+that leaves the plant's bounds ends the run early: ``failure`` says why.
 """
 
 from __future__ import annotations
@@ -11,7 +13,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from pkg_plant.stepper import ZERO3, PlantState, PlantStepper, saturate
+from pkg_plant.protocol import PlantRun
+from pkg_plant.run_settings import RunSettings
+from pkg_plant.stepper import ZERO3, PlantState, PlantStepper
+
+from .law_runner import LawRunner
 
 
 @dataclass(frozen=True)
@@ -26,6 +32,7 @@ class LoopResult:
     q_nominal: np.ndarray  # (N, 3)
     qd_nominal: np.ndarray  # (N, 3)
     internals: dict  # name -> (N,) array
+    failure: str | None = None  # why the run ended early (the plant's bounds), or None
 
     def tracking_error(self) -> np.ndarray:
         return self.q - self.q_nominal
@@ -34,42 +41,44 @@ class LoopResult:
 def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: float,
                     dt: float = 0.001, disturbance: Callable[[float], tuple] | None = None,
                     effort_limit: float = 1.0e5, progress: Callable[[int, int], None] | None
-                    = None) -> LoopResult:
-    dt_ns = round(dt * 1e9)
+                    = None, settings: RunSettings | None = None) -> LoopResult:
+    """``settings``: the plant's run settings (bounds, its own effort limit); by default
+    those of a plant node with this ``dt`` and ``duration``."""
+    settings = settings or RunSettings(duration=duration, dt=dt, effort_limit=effort_limit)
+    plant = PlantRun(stepper, settings.validate(), initial)
+    runner = LawRunner(law, effort_limit, dt)
     steps = round(duration / dt)
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")
     rows = {k: [] for k in keys}  # lists of tuples: cheaper per step than array writes
-    appends = [rows[k].append for k in keys]
+    add_q, add_qd, add_drive, add_dist, add_f, add_z, add_qn, add_qdn = (
+        rows[k].append for k in keys)
     internals_rows = []
-    state = initial
-    law.reset(0.0, state.q, state.qd)
-    previous_ns = None
-    zero = ZERO3
+    failure = None
     for n in range(steps):
-        t_ns = n * dt_ns
-        t = t_ns / 1e9
-        period = (t_ns - previous_ns) / 1e9 if previous_ns is not None else dt
-        previous_ns = t_ns
-        out = law.update(t, period, state.q, state.qd)
-        drive, _ = saturate(out.effort, effort_limit)
-        dist = tuple(disturbance(t)) if disturbance is not None else zero
-        result = stepper.step(state, drive, dist, dt)
-        add_q, add_qd, add_drive, add_dist, add_f, add_z, add_qn, add_qdn = appends
+        t_ns = plant.t_ns
+        state = plant.state
+        answer = runner.answer(t_ns, state.q, state.qd, plant.drive if n else None)
+        dist = tuple(disturbance(t_ns / 1e9)) if disturbance is not None else ZERO3
+        out = plant.advance(answer.effort, dist)
         add_q(state.q)
         add_qd(state.qd)
-        add_drive(drive)
+        add_drive(plant.drive)
         add_dist(dist)
-        add_f(result.friction)
-        add_z(state.bristle_state)
-        add_qn(out.q_nominal)
-        add_qdn(out.qd_nominal)
-        internals_rows.append(out.internals)
-        state = result.state
+        add_f(out.friction)
+        add_z(out.bristle_state)
+        add_qn(answer.output.q_nominal)
+        add_qdn(answer.output.qd_nominal)
+        internals_rows.append(answer.output.internals)
+        if out.failure is not None:
+            failure = out.failure
+            break
         if progress is not None and (n + 1) % 1000 == 0:
             progress(n + 1, steps)
-    arrays = {k: np.array(v, dtype=float).reshape(steps, 3) for k, v in rows.items()}
+    count = len(internals_rows)
+    arrays = {k: np.array(v, dtype=float).reshape(count, 3) for k, v in rows.items()}
     names = dict.fromkeys(name for row in internals_rows for name in row)  # ordered union
     internals = {name: np.array([row.get(name, np.nan) for row in internals_rows], dtype=float)
                  for name in names}
-    return LoopResult(t=np.arange(steps) * dt_ns / 1e9, internals=internals, **arrays)
+    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=internals,
+                      failure=failure, **arrays)

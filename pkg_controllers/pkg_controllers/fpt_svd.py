@@ -9,13 +9,20 @@ Per control step n, with the measured (q, q̇) at t_n:
     λ_n    = (1 + ε1) + (ε2 - 1 - ε1) s ξ_n / (1 + s ξ_n)                  regulating factor
     q̈^d*_n = (1 - λ_n) q̈_r + λ_n q̈^d_n
     c_l    = u^(l)ᵀ (q̈^d*_n - q̈_r)                                                     (9)
-    α_n    = K_n D_min / (√3 max_l |c_l|),  K_n = K [0.6 + 0.4 · 100 / (n + 100)]
+    α_n    = min(α_max, K_n D_min / (√3 max_l |c_l|)),  K_n = K [0.6 + 0.4 · 100 / (n + 100)]
     buf_n  = β buf_{n-1} + α_n,  α used = (1 - β) buf_n                   forgetting buffer
     x_n    = x_{n-1} + α Σ_l D_ll⁻¹ c_l v^(l)                                         (6), (8)
     Q_n    = 10 x_n + 10                                     the affine model in the loop
 
 U, D, V come from :class:`SvdGrid` (10·Ĥ⁻¹ on the grid, computed once). The buffer starts at
-α_0 / (1 - β) so that the first step uses α_0. When x leaves ``x_limit`` or turns non-finite,
+α_0 / (1 - β) so that the first step uses α_0. The bound α_max (default 1; 0 = none) reads the
+paper's "0 < α < 2" after (7) and "K is the maximum allowable step length" before (9): without
+it every step is ≈ K long in x whatever the error, and the command chatters (README).
+
+Held commands: when the plant reports (in the state's effort) a drive other than the law's last
+command, the iteration continues from the x that the affine model maps to the applied drive,
+x = (Q - 10) / 10, so that the response it measures is the response to what acted. In lockstep
+the two are equal and nothing changes. When x leaves ``x_limit`` or turns non-finite,
 or Q needs clipping to ``effort_limit``, the law is out of its region of convergence: it
 reports ``out_of_region`` = 1, restarts the iteration from x = q̈^d and keeps Q finite and
 within the limit.
@@ -26,13 +33,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from pkg_plant.params import (
+from pkg_common.validation import (
     ParameterError,
-    PlantParams,
     require_choice,
     require_nonnegative,
     require_positive,
 )
+from pkg_plant.params import PlantParams
 
 from .law import LawOutput
 from .svd_grid import PAPER_GRID, SvdGrid
@@ -48,7 +55,7 @@ SQRT3 = math.sqrt(3.0)
 @dataclass(frozen=True)
 class FptSvdGains:
     K: float = 20.0  # maximal step length in the x space [rad/s² | m/s²]
-    lam: float = 10.0  # Λ of the kinematic prescription [1/s]
+    Lambda: float = 10.0  # Λ of the kinematic prescription [1/s]
     beta: float = 0.2  # forgetting factor of the α buffer
     epsilon1: float = 0.05  # λ_n limit for small steps
     epsilon2: float = 1e-5  # λ_n limit for large steps
@@ -59,12 +66,15 @@ class FptSvdGains:
     x_limit: float = 1.0e4  # |x| beyond this: out of the region of convergence
     effort_limit: float = 1.0e5  # |Q| per axle [N·m | N]
     buffer_order: str = "refresh_first"  # α buffer: 'refresh_first' | 'use_first'
+    alpha_max: float = 1.0  # upper bound of the α estimate; 0 = unbounded (the literal α_n)
 
     def validate(self, prefix: str = "fpt_svd.") -> FptSvdGains:
-        for name in ("K", "lam", "model_gain", "rbf_width", "x_limit", "effort_limit",
+        for name in ("K", "Lambda", "model_gain", "rbf_width", "x_limit", "effort_limit",
                      "shape", "epsilon2"):
-            require_positive(prefix + ("lambda" if name == "lam" else name), getattr(self, name))
+            require_positive(prefix + ("lambda" if name == "Lambda" else name),
+                             getattr(self, name))
         require_nonnegative(prefix + "epsilon1", self.epsilon1)
+        require_nonnegative(prefix + "alpha_max", self.alpha_max)
         require_choice(prefix + "buffer_order", self.buffer_order, BUFFER_ORDERS)
         if not 0.0 <= self.beta < 1.0:
             raise ParameterError(prefix + "beta", self.beta, "must be in [0, 1)")
@@ -92,9 +102,10 @@ class FptSvd:
 
     def __init__(self, config: FptSvdConfig):
         self.config = config.validate()
-        g = config.gains
-        self.svd = SvdGrid(config.estimate, g.model_gain, config.grid, g.rbf_width)
-        self.P, self.I, self.D = 3 * g.lam**2, g.lam**3, 3 * g.lam
+        gains = config.gains
+        self.svd = SvdGrid(config.estimate, gains.model_gain, config.grid, gains.rbf_width)
+        rate = gains.Lambda
+        self.P, self.I, self.D = 3 * rate**2, rate**3, 3 * rate  # (16): (Λ + d/dt)³
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
@@ -104,9 +115,17 @@ class FptSvd:
         self.x = None
         self.buffer = None
         self.out_of_region_count = 0
+        self.last_effort = None
+
+    def observe_applied(self, effort) -> None:
+        """The drive that acted over the last period (the state's effort); see the module doc."""
+        if self.x is None or tuple(effort) == self.last_effort:
+            return
+        gains = self.config.gains
+        self.x = tuple((f - gains.model_offset) / gains.model_gain for f in effort)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        g = self.config.gains
+        gains = self.config.gains
         (n1, n2, n3), qdn, (a1, a2, a3) = self.config.trajectory.sample(t)
         e1, e2, e3 = q[0] - n1, q[1] - n2, q[2] - n3
         i1, i2, i3 = self.integral
@@ -116,9 +135,9 @@ class FptSvd:
                    a3 - D * (qd[2] - qdn[2]) - P * e3 - half_i * i3)
         self.integral = (i1 + dt * e1, i2 + dt * e2, i3 + dt * e3)
         n = self.step_index
-        k_n = g.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
+        k_n = gains.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
         alpha_raw = alpha = xi = math.nan
-        lam = 1.0
+        lambda_n = 1.0
         if self.prev_qd is None:  # no response observed yet: start from the desired value
             x, target = desired, desired
         else:
@@ -126,10 +145,10 @@ class FptSvd:
             r1, r2, r3 = (qd[0] - p[0]) / dt, (qd[1] - p[1]) / dt, (qd[2] - p[2]) / dt
             g1, g2, g3 = desired[0] - r1, desired[1] - r2, desired[2] - r3
             xi = math.sqrt(g1 * g1 + g2 * g2 + g3 * g3)
-            lam = (1 + g.epsilon1) + (g.epsilon2 - 1 - g.epsilon1) * g.shape * xi / (
-                1 + g.shape * xi)
-            target = (r1 + lam * g1, r2 + lam * g2, r3 + lam * g3)  # (1-λ) q̈_r + λ q̈^d
-            d1, d2, d3 = lam * g1, lam * g2, lam * g3  # q̈^d* - q̈_r
+            eps1, eps2, shape = gains.epsilon1, gains.epsilon2, gains.shape
+            lambda_n = (1 + eps1) + (eps2 - 1 - eps1) * shape * xi / (1 + shape * xi)
+            target = (r1 + lambda_n * g1, r2 + lambda_n * g2, r3 + lambda_n * g3)  # q̈^d*
+            d1, d2, d3 = lambda_n * g1, lambda_n * g2, lambda_n * g3  # q̈^d* - q̈_r
             (u11, u12, u13, u21, u22, u23, u31, u32, u33, s1, s2, s3,
              v11, v12, v13, v21, v22, v23, v31, v32, v33) = self.svd.blend_flat(q[0], q[1])
             c1 = u11 * d1 + u21 * d2 + u31 * d3  # c_l = u^(l)ᵀ (q̈^d* - q̈_r), (9)
@@ -137,14 +156,17 @@ class FptSvd:
             c3 = u13 * d1 + u23 * d2 + u33 * d3
             cmax = max(abs(c1), abs(c2), abs(c3))
             alpha_raw = k_n * min(s1, s2, s3) / (SQRT3 * cmax) if cmax > 0 else 0.0
+            estimate = alpha_raw  # bounded before the forgetting buffer
+            if 0 < gains.alpha_max < alpha_raw:
+                estimate = gains.alpha_max
             if self.buffer is None:
-                self.buffer = alpha_raw / (1 - g.beta)
-            if g.buffer_order == "refresh_first":
-                self.buffer = g.beta * self.buffer + alpha_raw
-                alpha = (1 - g.beta) * self.buffer
+                self.buffer = estimate / (1 - gains.beta)
+            if gains.buffer_order == "refresh_first":
+                self.buffer = gains.beta * self.buffer + estimate
+                alpha = (1 - gains.beta) * self.buffer
             else:
-                alpha = (1 - g.beta) * self.buffer
-                self.buffer = g.beta * self.buffer + alpha_raw
+                alpha = (1 - gains.beta) * self.buffer
+                self.buffer = gains.beta * self.buffer + estimate
             w1, w2, w3 = alpha * c1 / s1, alpha * c2 / s2, alpha * c3 / s3  # (8)
             x0, x1, x2 = self.x
             x = (x0 + v11 * w1 + v12 * w2 + v13 * w3, x1 + v21 * w1 + v22 * w2 + v23 * w3,
@@ -152,17 +174,18 @@ class FptSvd:
         self.prev_qd = (qd[0], qd[1], qd[2])
         self.step_index += 1
         out = not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])) \
-            or max(abs(x[0]), abs(x[1]), abs(x[2])) > g.x_limit
+            or max(abs(x[0]), abs(x[1]), abs(x[2])) > gains.x_limit
         if out:
             x = desired  # restart the iteration from the prescription
         self.x = x
-        gain, offset, limit = g.model_gain, g.model_offset, g.effort_limit
+        gain, offset, limit = gains.model_gain, gains.model_offset, gains.effort_limit
         effort = (gain * x[0] + offset, gain * x[1] + offset, gain * x[2] + offset)
         if max(abs(effort[0]), abs(effort[1]), abs(effort[2])) > limit:
             out = True
             effort = tuple(min(limit, max(-limit, f)) for f in effort)
         self.out_of_region_count += out
-        internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lam, "K_n": k_n,
+        self.last_effort = effort
+        internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lambda_n, "K_n": k_n,
                      "xi": xi, "deformed_1": x[0], "deformed_2": x[1], "deformed_3": x[2],
                      "out_of_region": float(out)}
         return LawOutput(effort, (n1, n2, n3), qdn, target, internals)

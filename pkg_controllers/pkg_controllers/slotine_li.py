@@ -13,7 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pkg_plant.params import MODELS, PlantParams, require_choice, require_positive, require_vector
+from pkg_common.validation import require_choice, require_positive, require_vector
+from pkg_plant.params import MODELS, PlantParams
 
 from pkg_plant import model
 
@@ -24,12 +25,12 @@ from .trajectory import NominalTrajectory
 @dataclass(frozen=True)
 class SlotineLiGains:
     kd: float = 1200.0  # K_D, scalar feedback gain (mixed units, as in the paper)
-    lam: float = 10.0  # Λ [1/s]
+    Lambda: float = 10.0  # Λ [1/s]
     gamma: tuple[float, float, float] = (0.1, 0.1, 0.001)  # diagonal of G
 
     def validate(self, prefix: str = "slotine_li.") -> SlotineLiGains:
         require_positive(prefix + "kd", self.kd)
-        require_positive(prefix + "lambda", self.lam)
+        require_positive(prefix + "lambda", self.Lambda)
         for g in require_vector(prefix + "gamma", self.gamma):
             require_positive(prefix + "gamma", g)
         return self
@@ -62,7 +63,7 @@ class SlotineLi:
         self.p_hat = tuple(model.parameter_vector(self.config.estimate).tolist())
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        cfg, lam, kd = self.config, self.config.gains.lam, self.config.gains.kd
+        cfg, lam, kd = self.config, self.config.gains.Lambda, self.config.gains.kd
         qn, qdn, qddn = cfg.trajectory.sample(t)
         e = [q[i] - qn[i] for i in range(3)]
         ed = [qd[i] - qdn[i] for i in range(3)]

@@ -68,7 +68,11 @@ class SvdGrid:
     def weights(self, q1: float, q2: float) -> np.ndarray:
         dist2 = (q1 - self.points[:, 0]) ** 2 + (q2 - self.points[:, 1]) ** 2
         w = np.exp(-self.width * dist2)
-        return w / w.sum()
+        total = w.sum()
+        if not total > 0:  # far from every grid point all weights underflow: shift them
+            w = np.exp(-self.width * (dist2 - dist2.min()))
+            total = w.sum()
+        return w / total
 
     def blend(self, q1: float, q2: float):
         """(U, D, V) at (q1, q2): the weighted averages of the grid's aligned factors."""

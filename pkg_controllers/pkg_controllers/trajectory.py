@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from pkg_plant.params import ParameterError, require_vector
+from pkg_common.validation import ParameterError, require_vector
 
 
 @dataclass(frozen=True)

@@ -4,12 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from pkg_common.messages import graph_qos, joint_state, stamp_to_ns
+from pkg_common.names import JOINT_NAMES
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.controller_node import ControllerNode
 from pkg_controllers.laws import ControllerConfig, make_law
-from pkg_plant.params import JOINT_NAMES, ROUGH_MODEL, PlantConfig
+from pkg_plant.params import ROUGH_MODEL, PlantConfig
 from pkg_plant.plant_node import PlantNode
-from pkg_plant.ros_io import graph_qos, joint_state, stamp_to_ns
 from pkg_plant.stepper import PlantState, PlantStepper
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -91,7 +92,7 @@ def test_bad_state_gets_no_command(ros_context, bad):
     with spinning(ros_context, controller, tap):
         wait_until(lambda: tap.pub.get_subscription_count() >= 2, 10, "discovery")
         tap.pub.publish(joint_state(1000, msg["names"], msg["position"], msg["velocity"]))
-        wait_until(lambda: controller.counts["refused"] == 1, 10, "the refusal")
+        wait_until(lambda: controller.refused == 1, 10, "the refusal")
         tap.pub.publish(joint_state(2000, JOINT_NAMES, (0.6, -0.4, 0.0), (0.0, 0.0, 0.0)))
         wait_until(lambda: tap.commands, 10, "the answer to a good state")
     assert [stamp_to_ns(m.header.stamp) for m in tap.commands] == [2000]
@@ -106,7 +107,8 @@ def test_a_repeated_state_gets_the_same_answer_without_a_second_update(ros_conte
             tap.pub.publish(joint_state(0, JOINT_NAMES, (0.6, -0.4, 0.0), (0.0, 0.0, 0.0)))
         wait_until(lambda: len(tap.commands) == 2, 10, "two answers")
     assert list(tap.commands[0].effort) == list(tap.commands[1].effort)
-    assert controller.counts == {"answered": 1, "refused": 0, "repeated": 1, "out_of_region": 0}
+    assert controller.runner.counts == {"answered": 1, "repeated": 1, "out_of_region": 0}
+    assert controller.refused == 0
 
 
 @pytest.mark.parametrize("arg, text", [

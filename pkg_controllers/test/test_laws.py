@@ -32,6 +32,15 @@ def rms(x):
     return np.sqrt(np.mean(x**2, axis=0))
 
 
+def settled(r, start=5.0):
+    """The tracking error over the settled window t >= start (DESIGN: figures of merit)."""
+    return r.tracking_error()[r.t >= start]
+
+
+def total_variation(r, start=5.0):
+    return np.abs(np.diff(r.effort[r.t >= start], axis=0)).sum(axis=0)
+
+
 def test_trajectory_derivatives_are_consistent():
     traj, h = NominalTrajectory(), 1e-6
     for t in (0.0, 0.7, 5.3):
@@ -83,10 +92,11 @@ def test_rough_model_fpt_svd_error_is_centred_on_zero():
 
 
 def test_friction_degrades_slotine_li_not_fpt_svd():
-    """Figs. 11-13: under LuGre friction FPT/SVD tracks at least 3x better; p̂1 is misled."""
+    """Figs. 11-13: under LuGre friction FPT/SVD tracks at least 3x better once settled (the
+    first 5 s hold the start transient of q̇(0) = 0, alike for both); p̂1 is misled."""
     sl, fpt = run("slotine_li", friction=True), run("fpt_svd", friction=True)
-    ratio = rms(sl.tracking_error())[:2] / rms(fpt.tracking_error())[:2]
-    print(f"RMS ratio Slotine-Li / FPT-SVD under friction: {ratio}")
+    ratio = rms(settled(sl))[:2] / rms(settled(fpt))[:2]
+    print(f"settled RMS ratio Slotine-Li / FPT-SVD under friction: {ratio}")
     assert np.all(ratio >= 3.0)
     assert abs(sl.internals["p_hat_1"][-1] - 6.0) > 0.5 * 6.0
 
@@ -107,7 +117,7 @@ def test_fixed_slotine_li_keeps_its_parameters():
 def test_fpt_svd_out_of_region_is_detected_and_commands_stay_bounded():
     """The paper warns FPT/SVD can leave its region of convergence: with a far too long step
     K it does; the law says so, restarts the iteration, and keeps Q finite and limited."""
-    gains = FptSvdGains(K=5000.0, effort_limit=800.0, x_limit=50.0)
+    gains = FptSvdGains(K=5000.0, effort_limit=800.0, x_limit=50.0, alpha_max=0.0)
     law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL, fpt_svd=gains))
     r = run_closed_loop(PlantStepper(PlantConfig()), law, PlantState.make((0.6, -0.4, 0.0)),
                         1.0)
@@ -116,8 +126,9 @@ def test_fpt_svd_out_of_region_is_detected_and_commands_stay_bounded():
 
 
 def test_literal_buffer_order_loses_the_step_bound():
-    """README: the literal order applies α_{n-1} to c_n; with it the default gains diverge."""
-    gains = FptSvdGains(buffer_order="use_first")
+    """README: the literal order applies α_{n-1} to c_n; with it and the literal (unbounded)
+    α estimate the default gains diverge."""
+    gains = FptSvdGains(buffer_order="use_first", alpha_max=0.0)
     law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL, fpt_svd=gains))
     r = run_closed_loop(PlantStepper(PlantConfig()), law, PlantState.make((0.6, -0.4, 0.0)),
                         20.0)
@@ -132,3 +143,38 @@ def test_laws_are_deterministic_functions_of_their_inputs(law):
         PlantStepper(PlantConfig()), make_law(ControllerConfig(law=law, estimate=ROUGH_MODEL)),
         PlantState.make((0.6, -0.4, 0.0)), 0.5)
     assert np.array_equal(a.effort, b.effort)
+
+
+def test_bounded_fpt_svd_forces_are_smooth_and_it_still_tracks_under_friction():
+    """Figs. 9, 15: forces 'exempt of rough fluctuations'. With α bounded by α_max = 1 the
+    total variation of Q is within 3x Slotine-Li's, and FPT/SVD tracks at least 4x better."""
+    sl, fpt = run("slotine_li", friction=True), run("fpt_svd", friction=True)
+    tv_ratio = total_variation(fpt)[:2] / total_variation(sl)[:2]
+    rms_ratio = rms(settled(fpt))[:2] / rms(settled(sl))[:2]
+    print(f"TV(Q) FPT/SL {tv_ratio}, settled RMS FPT/SL {rms_ratio}")
+    assert np.all(tv_ratio <= 3.0) and np.all(rms_ratio <= 0.25)
+
+
+def test_unbounded_alpha_chatters():
+    """The literal α estimate makes every step ≈ K long: TV(Q) far above Slotine-Li's."""
+    law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL,
+                                    fpt_svd=FptSvdGains(alpha_max=0.0)))
+    fpt = run_closed_loop(PlantStepper(PlantConfig(friction_enabled=True)), law,
+                          PlantState.make((0.6, -0.4, 0.0)), 20.0)
+    assert np.all(total_variation(fpt)[:2] > 50 * total_variation(run("slotine_li",
+                                                                      friction=True))[:2])
+
+
+def test_alpha_max_zero_is_the_literal_estimate():
+    """alpha_max = 0: α_n = K_n D_min / (√3 max|c_l|) unbounded; the internals show the used α
+    as (1-β)·buffer of exactly those estimates (refresh_first)."""
+    law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL,
+                                    fpt_svd=FptSvdGains(alpha_max=0.0)))
+    r = run_closed_loop(PlantStepper(PlantConfig()), law, PlantState.make((0.6, -0.4, 0.0)),
+                        0.5)
+    raw, used = r.internals["alpha_raw"][1:], r.internals["alpha"][1:]
+    buffer = raw[0] / 0.8
+    for k in range(len(raw)):
+        buffer = 0.2 * buffer + raw[k]
+        assert used[k] == 0.8 * buffer
+    assert raw.max() > 1.0  # the literal estimate exceeds the default bound

@@ -7,15 +7,12 @@ same. ``sync:=realtime``: publishes for each ``/clock`` tick of the plant.
 from __future__ import annotations
 
 import numpy as np
-from pkg_plant.params import JOINT_NAMES, ParameterError, require_choice
-from pkg_plant.ros_io import (
-    declare,
-    graph_qos,
-    joint_state,
-    refuse,
-    run_node,
-    stamp_to_ns,
-)
+from pkg_common.messages import graph_qos
+from pkg_common.names import CLOCK, DISTURBANCE, JOINT_NAMES, JOINT_STATES
+from pkg_common.parameters import declare, refuse
+from pkg_common.runner import run_node
+from pkg_common.validation import ParameterError, require_choice
+from pkg_common.wire import JointStateWire, header_stamp_ns
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -24,6 +21,7 @@ from sensor_msgs.msg import JointState
 from .profiles import DisturbanceConfig, make_profile
 
 SYNC_MODES = ("lockstep", "realtime")
+DISTURBANCE_WIRE = JointStateWire(JOINT_NAMES, 0, 0, 3)
 
 
 def defaults() -> dict:
@@ -66,32 +64,33 @@ class DisturbanceNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, defaults())
+        self._values = declare(self, defaults(), lambda params: refuse(
+            "disturbance parameters are fixed for the run; restart"))
         self.config = configure(self._values)
         replay = load_replay(self.config.bag) if self.config.profile == "replay" else None
         self.profile = make_profile(self.config, np.random.default_rng(self.config.seed),
                                     replay)
-        self.add_on_set_parameters_callback(
-            lambda params: refuse("disturbance parameters are fixed for the run; restart"))
         self.published = 0
-        self.pub = self.create_publisher(JointState, "/disturbance",
-                                         graph_qos(transient_local=True))
+        self.pub = self.create_publisher(JointState, DISTURBANCE, graph_qos(transient_local=True))
+        # Only the stamp of what arrives matters: raw bytes, never a message object.
         if self._values["sync"] == "lockstep":
-            self.create_subscription(JointState, "/joint_states", self._on_state, graph_qos())
+            self.create_subscription(JointState, JOINT_STATES, self._on_tick, graph_qos(),
+                                     raw=True)
         else:
-            self.create_subscription(Clock, "/clock", self._on_clock, 10)
+            self.create_subscription(Clock, CLOCK, self._on_tick, 10, raw=True)
         self.get_logger().info(f"disturbance: profile={self.config.profile} "
                                f"sync={self._values['sync']}")
 
-    def _publish(self, stamp_ns: int) -> None:
-        self.pub.publish(joint_state(stamp_ns, JOINT_NAMES, (), (), self.profile(stamp_ns / 1e9)))
+    def _on_tick(self, data: bytes) -> None:
+        """A state (lockstep) or a clock tick (realtime): the disturbance for its stamp."""
+        try:
+            stamp_ns = header_stamp_ns(data)
+        except Exception:  # noqa: BLE001 (struct.error: a message too short to hold a stamp)
+            self.get_logger().warn("refused a message too short to hold a stamp",
+                                   throttle_duration_sec=1.0)
+            return
+        self.pub.publish(DISTURBANCE_WIRE.encode(stamp_ns, (), (), self.profile(stamp_ns / 1e9)))
         self.published += 1
-
-    def _on_state(self, msg: JointState) -> None:
-        self._publish(stamp_to_ns(msg.header.stamp))
-
-    def _on_clock(self, msg: Clock) -> None:
-        self._publish(stamp_to_ns(msg.clock))
 
     def shutdown_hook(self) -> None:
         self.pub.wait_for_all_acked(Duration(seconds=2))

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from pkg_plant.params import (
+from pkg_common.validation import (
     ParameterError,
     require_choice,
     require_nonnegative,

@@ -3,10 +3,10 @@
 import math
 
 import pytest
+from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_disturbance.disturbance_node import DisturbanceNode
 from pkg_disturbance.profiles import DisturbanceConfig, make_profile
 from pkg_plant.plant_node import PlantNode
-from pkg_plant.ros_io import graph_qos, stamp_to_ns
 from rclpy.parameter import Parameter
 from rostest_util import Responder, run_module, spinning, wait_until
 from sensor_msgs.msg import JointState
@@ -68,10 +68,10 @@ def test_realtime_follows_the_plant_clock(ros_context):
 def test_replay_profile_reproduces_a_recorded_disturbance(tmp_path):
     """Two controllers can face the very same disturbance: the replay profile returns the
     recorded values at the recorded stamps (zero-order hold in between)."""
+    from pkg_common.messages import joint_state
+    from pkg_common.names import JOINT_NAMES
     from pkg_disturbance.disturbance_node import load_replay
     from pkg_mcap.bag_writer import BagWriter
-    from pkg_plant.params import JOINT_NAMES
-    from pkg_plant.ros_io import joint_state
     from rclpy.serialization import serialize_message
 
     noise = make_profile(DisturbanceConfig(profile="noise", amplitude=(5, 6, 7)))

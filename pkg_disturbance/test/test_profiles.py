@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from pkg_common.validation import ParameterError
 from pkg_disturbance.profiles import DisturbanceConfig, make_profile
-from pkg_plant.params import ParameterError
 
 
 def test_default_multisine_is_design_formula():

@@ -1,7 +1,9 @@
 """Complete message definitions in rosbag2's ``ros2msg`` form, from the installed .msg files.
 
-The top-level .msg text comes first; each dependency follows after a line of 80 '=' and a line
-``MSG: pkg/msg/Type`` (rosbag2 docs/message_definition_encoding.md). No rclpy import.
+Written as rosbag2's LocalMessageDefinitionSource (rosbag2_cpp) writes them, which is what
+Foxglove's parser reads: the top-level .msg text as it is in the file; then, for each
+dependency in sorted order, depth first and each only once, a newline, a line of 80 '=', a line
+``MSG: <type as the field names it>`` (``std_msgs/Header``) and that type's text. No rclpy.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 
 SEPARATOR = "=" * 80
 PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
-              "int32", "uint32", "int64", "uint64", "string", "wstring"}
+              "int32", "uint32", "int64", "uint64", "string"}  # rosbag2's PRIMITIVE_TYPES
 
 
 class DefinitionError(LookupError):
@@ -46,43 +48,37 @@ def _split(type_name: str) -> tuple[str, str, str]:
     raise DefinitionError(f"'{type_name}' is not pkg/msg/Type")
 
 
+# rosbag2's MSG_FIELD_TYPE_REGEX: the first word of a line, with an optional array suffix
+FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+
+
 def _dependencies(text: str, package: str) -> list[str]:
-    deps = []
-    for line in text.splitlines():
-        line = line.split("#", 1)[0].strip()
-        if not line:
+    """The types a .msg text uses, as its fields name them (``pkg/Type``), sorted."""
+    found = set()
+    for match in FIELD_TYPE.finditer(text):
+        name = match.group(1)
+        if name in PRIMITIVES:
             continue
-        field_type = re.split(r"\s+", line)[0]
-        if "=" in line.split(None, 1)[-1] and field_type in PRIMITIVES:
-            continue  # a constant
-        base = re.sub(r"(\[.*\]|<=\d+)$", "", field_type)
-        base = re.sub(r"<=\d+", "", base)
-        if base in PRIMITIVES:
-            continue
-        if "/" not in base:
-            base = f"{package}/{base}"
-        pkg, _, name = _split(base)
-        deps.append(f"{pkg}/msg/{name}")
-    return deps
+        found.add(name if "/" in name else f"{package}/{name}")
+    return sorted(found)
 
 
 @cache
 def definition_text(type_name: str) -> str:
     """The complete ros2msg definition of ``type_name`` (e.g. sensor_msgs/msg/JointState)."""
-    pkg, _, name = _split(type_name)
-    root = f"{pkg}/msg/{name}"
-    text = _interface_file(root, ".msg").read_text()
-    parts = [text.rstrip("\n")]
-    seen, queue = {root}, _dependencies(text, pkg)
-    while queue:
-        dep = queue.pop(0)
-        if dep in seen:
-            continue
-        seen.add(dep)
-        dep_text = _interface_file(dep, ".msg").read_text()
-        parts += [SEPARATOR, f"MSG: {dep}", dep_text.rstrip("\n")]
-        queue += _dependencies(dep_text, dep.split("/")[0])
-    return "\n".join(parts) + "\n"
+    seen: set[str] = set()
+
+    def append(name: str) -> str:
+        pkg, _, short = _split(name)
+        text = _interface_file(f"{pkg}/msg/{short}", ".msg").read_text()
+        result = text
+        for dep in _dependencies(text, pkg):
+            if dep not in seen:
+                seen.add(dep)
+                result += f"\n{SEPARATOR}\nMSG: {dep}\n" + append(dep)
+        return result
+
+    return append(type_name)
 
 
 @cache

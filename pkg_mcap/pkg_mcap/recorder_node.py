@@ -6,6 +6,11 @@ offer transient-local (keep-last 1000), so what they sent while matching was sti
 is delivered too: nothing is missed at the start of a run. Chunks are closed every
 ``flush_period`` of wall time, so a killed recorder keeps all but the last second.
 SIGINT/SIGTERM finish the file properly.
+
+log_time is the time of receipt: the node's ROS clock, or with ``sim_clock:=true`` the newest
+simulated time the recorded messages themselves carry (the /clock stamps and header stamps it
+records), so that a lockstep run's bag is on simulated time without a second /clock
+subscription for a time source.
 """
 
 from __future__ import annotations
@@ -15,8 +20,11 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-from pkg_plant.params import ParameterError
-from pkg_plant.ros_io import declare, graph_qos, refuse, run_node
+from pkg_common.messages import graph_qos
+from pkg_common.names import CLOCK
+from pkg_common.parameters import declare, refuse
+from pkg_common.runner import run_node
+from pkg_common.validation import ParameterError
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -41,9 +49,8 @@ class RecorderNode(Node):
         super().__init__(self.NODE_NAME, **kwargs)
         v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
                            "flush_period": 1.0, "discovery_period": 0.05,
-                           "chunk_size": 4 * 1024 * 1024})
-        self.add_on_set_parameters_callback(
-            lambda params: refuse("recorder parameters are fixed; restart to change them"))
+                           "chunk_size": 4 * 1024 * 1024, "sim_clock": False},
+                    lambda params: refuse("recorder parameters are fixed; restart to change"))
         if v["flush_period"] <= 0 or v["discovery_period"] <= 0:
             raise ParameterError("flush_period", v["flush_period"], "periods must be > 0")
         if v["compression"] not in ("zstd", "lz4", "none"):
@@ -56,7 +63,9 @@ class RecorderNode(Node):
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}
-        self._clock = self.get_clock()  # ROS time: simulated with use_sim_time
+        self._clock = self.get_clock()  # ROS time (simulated with use_sim_time)
+        self._sim_clock = v["sim_clock"]
+        self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(v["discovery_period"], self._discover, clock=wall)
@@ -86,7 +95,7 @@ class RecorderNode(Node):
         """One message from the executor, then whatever else is waiting on that topic: an
         event the executor lost (or merged) cannot leave a message behind, and bursts are
         taken in one go."""
-        log_time = self._clock.now().nanoseconds
+        log_time = self._now(topic, data)
         self._on_message(topic, data, log_time)
         self._take_all(topic, self.subscriptions_by_topic[topic], log_time)
 
@@ -105,15 +114,25 @@ class RecorderNode(Node):
             if offered:
                 self._subscribe(topic, types[0], offered)
 
+    def _now(self, topic: str | None = None, data: bytes | None = None) -> int:
+        if not self._sim_clock:
+            return self._clock.now().nanoseconds
+        if data is not None and (topic == CLOCK or self._headers.get(topic)):
+            try:
+                self._sim_ns = max(self._sim_ns, stamp_ns(data))
+            except CdrError:
+                pass
+        return self._sim_ns
+
     def _on_message(self, topic: str, data: bytes, log_time: int | None = None) -> None:
-        if log_time is None:
-            log_time = self._clock.now().nanoseconds
         publish_time = None
         if self._headers.get(topic):
             try:
                 publish_time = stamp_ns(data)
             except CdrError:
                 pass
+        if log_time is None:
+            log_time = self._now(topic, data)
         self.bag.write(topic, data, log_time, publish_time)
 
     def _take_all(self, topic: str, sub, log_time: int | None = None) -> int:

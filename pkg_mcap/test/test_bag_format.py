@@ -2,6 +2,9 @@
 
 import io
 import math
+import re
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,7 +14,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from pkg_mcap.bag_writer import BagWriter
 from pkg_mcap.cdr import decode_joint_state, stamp_ns
-from pkg_mcap.msgdefs import SEPARATOR, definition_text
+from pkg_mcap.msgdefs import definition_text
 from pkg_mcap.reader import BagError, read_bag
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -31,15 +34,56 @@ def joint_state(i, names=("pendulum_1", "pendulum_2", "cart"), frame=""):
     return msg
 
 
-def test_definition_text_is_rosbag2_ros2msg():
-    text = definition_text(SHARE_JOINT_STATE)
-    lines = text.splitlines()
-    assert "std_msgs/Header header" in lines and "float64[] effort" in lines
-    seps = [i for i, line in enumerate(lines) if line.startswith("=")]
-    assert all(lines[i] == SEPARATOR and len(lines[i]) == 80 for i in seps)
-    assert [lines[i + 1] for i in seps] == ["MSG: std_msgs/msg/Header",
-                                            "MSG: builtin_interfaces/msg/Time"]
-    assert "MSG:" not in text.split(SEPARATOR)[0]  # the top level comes first, undelimited
+GRAPH_TYPES = ("sensor_msgs/msg/JointState", "rosgraph_msgs/msg/Clock")
+
+
+def rosbag2_full_text(root: str) -> str:
+    """rosbag2_cpp LocalMessageDefinitionSource::get_full_text, ported line by line from its
+    C++ as the test's oracle: .msg text, then per dependency (std::set order, each once, depth
+    first) "\n" + 80 '=' + "\nMSG: " + the dependency as written + "\n" + its full text."""
+    regex = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+    primitive = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16",
+                 "uint16", "int32", "uint32", "int64", "uint64", "string"}
+    share = Path(sys.prefix) / "share"
+    seen = set()
+
+    def recurse(topic_type: str) -> str:
+        parts = topic_type.split("/")
+        package, name = parts[0], parts[-1]
+        text = (share / package / "msg" / f"{name}.msg").read_text()
+        deps = set()
+        for match in regex.finditer(text):
+            kind = match.group(1)
+            if kind not in primitive:
+                deps.add(kind if "/" in kind else f"{package}/{kind}")
+        result = text
+        for dep in sorted(deps):
+            if dep not in seen:
+                seen.add(dep)
+                result += "\n" + "=" * 80 + "\n" + "MSG: " + dep + "\n" + recurse(dep)
+        return result
+
+    return recurse(root)
+
+
+@pytest.mark.parametrize("type_name", GRAPH_TYPES)
+def test_schema_text_is_rosbag2s_byte_for_byte(type_name):
+    assert definition_text(type_name) == rosbag2_full_text(type_name)
+
+
+def _without_comments(text: str) -> list[str]:
+    lines = (line.split("#", 1)[0].rstrip() for line in text.splitlines())
+    return [line for line in lines if line]
+
+
+@pytest.mark.parametrize("type_name", GRAPH_TYPES)
+def test_schema_text_agrees_with_rosbags_generator(type_name):
+    """rosbags writes the same definitions without comments: equal once those are dropped."""
+    from rosbags.typesys import Stores, get_typestore
+
+    theirs, _ = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(type_name, ros_version=2)
+    assert _without_comments(definition_text(type_name)) == _without_comments(theirs)
+    assert "MSG: std_msgs/msg/" not in definition_text(type_name)  # the field's own spelling
 
 
 def roundtrip(messages):

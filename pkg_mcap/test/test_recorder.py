@@ -4,8 +4,8 @@ import signal
 
 import numpy as np
 import pytest
+from pkg_common.messages import graph_qos, joint_state
 from pkg_mcap.reader import BagError, read_bag
-from pkg_plant.ros_io import graph_qos, joint_state
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosbags.rosbag2 import Reader
@@ -25,7 +25,7 @@ def test_lockstep_run_loses_nothing_and_rosbags_agrees(ros_context, tmp_path):
     assert not bag.truncated
     counts = bag.counts()
     assert all(counts[t] == 400 for t in GRAPH), counts
-    assert controller.counts["answered"] == 400 and disturbance.published == 400
+    assert controller.runner.counts["answered"] == 400 and disturbance.published == 400
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with Reader(folder) as reader:
         assert {c.topic: c.msgcount for c in reader.connections if c.topic in GRAPH} == \

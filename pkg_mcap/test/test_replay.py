@@ -1,9 +1,9 @@
 """replay_node: timed replay delivers every message in order; lockstep regression."""
 
 import pytest
+from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_mcap.reader import read_bag
 from pkg_mcap.replay_node import ReplayNode
-from pkg_plant.ros_io import graph_qos, stamp_to_ns
 from rclpy.node import Node
 from rostest_util import (
     params,

@@ -1,52 +1,22 @@
 """Frozen parameter structs of the plant, with the paper's section 4 values as defaults.
 
-Every struct has ``validate()``; it raises :class:`ParameterError` naming the parameter, its
-value and what is allowed. Nodes run it at start-up and on every parameter change.
+Every struct has ``validate()``; it raises :class:`pkg_common.validation.ParameterError` naming
+the parameter, its value and what is allowed. Nodes run it at start-up and on every change.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
-JOINT_NAMES = ("pendulum_1", "pendulum_2", "cart")
+from pkg_common.names import JOINT_NAMES
+from pkg_common.validation import (
+    ParameterError,
+    require_choice,
+    require_nonnegative,
+    require_positive,
+)
+
 MODELS = ("paper", "lagrangian")
-
-
-class ParameterError(ValueError):
-    """A parameter value that is refused; the message names it, its value and what is allowed."""
-
-    def __init__(self, name: str, value, allowed: str):
-        super().__init__(f"parameter '{name}' = {value!r} is invalid: {allowed}")
-        self.name = name
-        self.value = value
-        self.allowed = allowed
-
-
-def require_positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ParameterError(name, value, "must be a finite number > 0")
-
-
-def require_nonnegative(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-        raise ParameterError(name, value, "must be a finite number >= 0")
-
-
-def require_choice(name: str, value: str, choices) -> None:
-    if value not in choices:
-        raise ParameterError(name, value, "must be one of " + ", ".join(choices))
-
-
-def require_vector(name: str, value, length: int = 3) -> tuple[float, ...]:
-    """One finite number per axle (``length`` of them); returns them as a tuple of floats."""
-    try:
-        values = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ParameterError(name, value, f"must be a list of {length} finite numbers") from None
-    if len(values) != length or not all(math.isfinite(v) for v in values):
-        raise ParameterError(name, value, f"must be a list of {length} finite numbers")
-    return values
 
 
 @dataclass(frozen=True)

@@ -4,17 +4,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .params import (
-    PAPER_FRICTION,
-    LuGreParams,
+from pkg_common.validation import (
     ParameterError,
-    PlantConfig,
-    PlantParams,
+    require_bool,
     require_choice,
     require_nonnegative,
     require_positive,
     require_vector,
 )
+
+from .params import PAPER_FRICTION, LuGreParams, PlantConfig, PlantParams
 from .stepper import PlantState
 
 SYNC_MODES = ("lockstep", "realtime")
@@ -80,8 +79,7 @@ def configure(values: dict) -> tuple[RunSettings, PlantConfig, PlantState]:
              for name in LUGRE_FIELDS}
     friction = tuple(LuGreParams(**{n: lugre[n][axle] for n in LUGRE_FIELDS})
                      for axle in range(3))
-    if not isinstance(values["friction"], bool):
-        raise ParameterError("friction", values["friction"], "must be true or false")
+    require_bool("friction", values["friction"])
     config = PlantConfig(
         params=PlantParams(**{k: values[k] for k in PlantParams.__dataclass_fields__}),
         friction=friction, friction_enabled=values["friction"], model=values["model"],

@@ -13,10 +13,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pkg_common.validation import require_vector
 
 from . import model
 from .friction import bristle_rate, friction_force
-from .params import PlantConfig, require_vector
+from .params import PlantConfig
 
 ZERO3 = (0.0, 0.0, 0.0)
 

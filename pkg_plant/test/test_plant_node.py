@@ -1,12 +1,12 @@
 """plant_node in lockstep and realtime, and its answers to bad input."""
 
 import math
-import time
 
 import pytest
-from pkg_plant.params import JOINT_NAMES, PlantConfig
+from pkg_common.messages import joint_state, stamp_to_ns
+from pkg_common.names import JOINT_NAMES
+from pkg_plant.params import PlantConfig
 from pkg_plant.plant_node import PlantNode
-from pkg_plant.ros_io import joint_state, stamp_to_ns
 from pkg_plant.stepper import PlantState, PlantStepper
 from rclpy.parameter import Parameter
 from rostest_util import Responder, pd_law, run_module, spinning, wait_until
@@ -35,24 +35,31 @@ def test_lockstep_states_equal_the_pure_stepper_bit_for_bit(ros_context, frictio
         assert tuple(msg.position) == s.q and tuple(msg.velocity) == s.qd
         assert tuple(msg.name) == JOINT_NAMES
         s = stepper.step(s, pd_law(s.q, s.qd), (0, 0, 0), 1e-3).state
-    assert node.counts["refused"] == 0
+    assert node.plant.counts["refused"] == 0
 
 
-def test_realtime_runs_at_the_wall_clock_rate(ros_context):
+def test_realtime_steps_every_period_with_the_command_held(ros_context):
     node = plant(ros_context, duration=0.5, sync="realtime")
     responder = Responder(ros_context)
     with spinning(ros_context, node, responder):
-        wait_until(lambda: node._started_wall is not None, 30, "the plant to start")
-        started = time.monotonic()
         wait_until(node.done.done, 30, "the plant to finish")
-        wall = time.monotonic() - started
     assert node.done.result() == 0
     stamps = [stamp_to_ns(m.header.stamp) for m in responder.states]
     assert stamps == [n * 1_000_000 for n in range(len(stamps))]
     assert len(stamps) >= 495  # a few final messages may still be in flight
-    assert wall >= 0.49  # paced by the wall clock, not as fast as possible
+    assert len(node.periods.periods_ns) == 500  # one wall-clock period per step
     # zero-order hold: the effort published with state n+1 is the command held at that step
     assert any(any(e != 0.0 for e in m.effort) for m in responder.states)
+
+
+def test_realtime_does_not_wait_for_commands(ros_context):
+    node = plant(ros_context, duration=0.2, sync="realtime")
+    silent = Responder(ros_context, law=None)  # subscribes, never answers
+    with spinning(ros_context, node, silent):
+        wait_until(node.done.done, 30, "the plant to finish")
+    assert node.done.result() == 0 and node.plant.step == 200
+    assert node.plant.counts["stale"] == 200  # every period ran on the held (zero) command
+    assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in silent.states)
 
 
 BAD_COMMANDS = {
@@ -72,10 +79,10 @@ def test_lockstep_refuses_bad_commands_and_keeps_waiting(ros_context, case):
         wait_until(lambda: watcher.states, 30, "state 0")
         bad = {"names": JOINT_NAMES, "effort": (0.0, 0.0, 0.0), **BAD_COMMANDS[case]}
         watcher.pub.publish(joint_state(0, bad["names"], (), (), bad["effort"]))
-        wait_until(lambda: node.counts["refused"] >= 1, 10, "the refusal")
-        assert node.step == 0 and not node.done.done()
+        wait_until(lambda: node.plant.counts["refused"] >= 1, 10, "the refusal")
+        assert node.plant.step == 0 and not node.done.done()
         watcher.pub.publish(joint_state(0, JOINT_NAMES, (), (), (0.0, 0.0, 0.0)))
-        wait_until(lambda: node.step == 1, 10, "a step with the valid command")
+        wait_until(lambda: node.plant.step == 1, 10, "a step with the valid command")
 
 
 def test_live_parameter_changes_are_validated(ros_context):
@@ -85,7 +92,7 @@ def test_live_parameter_changes_are_validated(ros_context):
     result = node.set_parameters([Parameter("model", value="lagrangian")])[0]
     assert not result.successful and "fixed for the run" in result.reason
     assert node.set_parameters([Parameter("effort_limit", value=50.0)])[0].successful
-    assert node.run.effort_limit == 50.0
+    assert node.settings.effort_limit == 50.0
     node.destroy_node()
 
 
@@ -123,4 +130,4 @@ def test_state_leaving_its_bounds_stops_the_run(ros_context):
     with spinning(ros_context, node, pusher):
         wait_until(node.done.done, 30, "the plant to stop")
     assert node.done.result() == 1
-    assert node.step < 1000 and "left its bounds" in node.failure
+    assert node.plant.step < 1000 and "left its bounds" in node.failure

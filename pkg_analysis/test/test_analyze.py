@@ -5,15 +5,15 @@ import sys
 
 import numpy as np
 import pytest
+from pkg_analysis.run_data import run_data
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.laws import ControllerConfig, make_law
 from pkg_mcap.reader import read_bag
-from pkg_mcap.run_data import run_data
 from pkg_plant.params import ROUGH_MODEL, PlantConfig
 from pkg_plant.stepper import PlantState, PlantStepper
 from rostest_util import record_lockstep_run
 
-from pkg_mcap import metrics
+from pkg_analysis import metrics
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +36,7 @@ def recorded(tmp_path_factory):
 
 
 def analyze(*args):
-    return subprocess.run([sys.executable, "-m", "pkg_mcap.analyze", *map(str, args)],
+    return subprocess.run([sys.executable, "-m", "pkg_analysis.analyze", *map(str, args)],
                           capture_output=True, text=True, timeout=120)
 
 

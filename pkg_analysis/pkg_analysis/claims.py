@@ -1,7 +1,7 @@
 """The paper's claims (DESIGN's table), each measured on the runs of the study.
 
 Every claim returns (statement, measured numbers, holds?). ``runs`` maps
-'<scenario>-<law>' to a :class:`pkg_mcap.run_data.RunData`.
+'<scenario>-<law>' to a :class:`pkg_analysis.run_data.RunData`.
 """
 
 from __future__ import annotations

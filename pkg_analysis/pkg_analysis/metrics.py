@@ -8,7 +8,7 @@ adapted parameters p̂: range and the time spent below zero; friction work ∫ F
 from __future__ import annotations
 
 import numpy as np
-from pkg_plant.params import JOINT_NAMES
+from pkg_common.names import JOINT_NAMES
 
 
 def _integral(y: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -50,7 +50,7 @@ def friction_work(t: np.ndarray, force: np.ndarray, velocity: np.ndarray) -> np.
 
 
 def summarize(run) -> dict:
-    """Everything above for a :class:`pkg_mcap.run_data.RunData`, as a flat dict."""
+    """Everything above for a :class:`pkg_analysis.run_data.RunData`, as a flat dict."""
     out = {"run": run.name, "law": run.law, "duration_s": float(run.t[-1] - run.t[0])
            if len(run.t) > 1 else 0.0, "truncated": run.truncated}
     for key, value in tracking(run.t, run.error).items():

@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from pkg_plant.params import JOINT_NAMES
-
-from .reader import Bag
+from pkg_common.names import JOINT_NAMES
+from pkg_mcap.reader import Bag
 
 
 @dataclass

@@ -17,7 +17,7 @@ from pkg_plant.params import ROUGH_MODEL, PlantConfig
 from pkg_plant.stepper import PlantState, PlantStepper
 from rostest_util import wait_until
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def private_env() -> dict:
@@ -68,11 +68,13 @@ def test_graph_equals_in_process_loop_and_itself_bit_for_bit(two_runs):
 
 
 def test_a_failing_node_is_named_with_its_log_tail(tmp_path):
+    """A failure at run time: the plant leaves the bounds it was given."""
     proc = experiment("--scenario", "imprecise", "--law", "fpt_svd", "--duration", 1.0,
-                      "--out", tmp_path / "run", "--param", "controller:fpt_svd.beta:=2.0")
+                      "--out", tmp_path / "run", "--param", "plant:max_velocity:=0.01")
     assert proc.returncode == 1
-    assert "FAILED: controller: exited with 2" in proc.stderr
-    assert "fpt_svd.beta" in proc.stderr  # the tail of the controller's log
+    assert "FAILED: plant: exited with 1" in proc.stderr
+    assert "left its bounds" in proc.stderr  # the tail of the plant's log
+    assert read_bag(tmp_path / "run").counts()["/joint_states"] > 0  # nothing recorded lost
 
 
 def bag_messages(folder) -> int:
@@ -104,7 +106,7 @@ def test_sigint_mid_run_stops_everything_and_keeps_the_bag(tmp_path):
 
 def test_claims_that_hold_at_short_duration(tmp_path):
     """At 3 s, Fig. 2's and Figs. 4-6's claims already hold (see README for the others)."""
-    proc = subprocess.run([sys.executable, "-m", "pkg_mcap.study", "--out", str(tmp_path),
+    proc = subprocess.run([sys.executable, "-m", "pkg_bringup.study", "--out", str(tmp_path),
                            "--duration", "3", "--scenarios", "exact,imprecise"],
                           capture_output=True, text=True, timeout=900, env=private_env())
     assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -1,6 +1,6 @@
 """Analyse bags: the metrics table on stdout, figures and report.md in a folder.
 
-    python -m pkg_mcap.analyze BAG [BAG ...] [--out DIR] [--no-figures]
+    python -m pkg_analysis.analyze BAG [BAG ...] [--out DIR] [--no-figures]
 
 Each BAG is a rosbag2 folder or an .mcap file. A truncated bag is analysed as far as it goes,
 and said to be truncated. A missing or non-MCAP file is an error (exit 2).
@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from pkg_mcap.reader import BagError, read_bag
+
 from . import figures, metrics, report
-from .reader import BagError, read_bag
 from .run_data import run_data
 
 

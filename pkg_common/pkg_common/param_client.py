@@ -1,6 +1,6 @@
 """Set parameters of a running node, as ``ros2 param set`` would (there is no ros2 CLI here).
 
-    python -m pkg_plant.param_client NODE NAME:=VALUE [NAME:=VALUE ...] [--timeout S]
+    python -m pkg_common.param_client NODE NAME:=VALUE [NAME:=VALUE ...] [--timeout S]
 
 VALUE is read as YAML (``fpt_svd``, ``20.0``, ``[1.0, 2.0, 3.0]``, ``true``). Exits 0 when
 every change was accepted, 1 with the node's reason when one was refused, 3 when the node did
@@ -18,7 +18,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
-from .ros_io import set_default_environment
+from .runner import set_default_environment
 
 
 def parse_assignment(text: str) -> Parameter:

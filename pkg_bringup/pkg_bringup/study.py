@@ -1,6 +1,6 @@
 """Reproduce the paper: every scenario with every law through the ROS graph, then one report.
 
-    python -m pkg_mcap.study [--out DIR] [--duration S] [--sync lockstep|realtime]
+    python -m pkg_bringup.study [--out DIR] [--duration S] [--sync lockstep|realtime]
                              [--scenarios a,b] [--laws a,b]
 
 One bag folder per run, ``DIR/<scenario>-<law>/``, a progress line per run, and
@@ -16,11 +16,13 @@ import sys
 import time
 from pathlib import Path
 
+from pkg_analysis.analyze import analyse
 from pkg_controllers.laws import LAWS
 
-from . import claims
-from .analyze import analyse
-from .experiment import ExperimentError, run_experiment, scenarios
+from pkg_analysis import claims
+
+from .checks import ExperimentError, scenarios
+from .experiment import run_experiment
 
 PAPER = ("Tar, Rudas, Hermann, Bitó, Tenreiro Machado: On the Robustness of the Slotine-Li and "
          "the FPT/SVD-based Adaptive Controllers (seeds/000_a6fb36e8979d16ab.txt)")

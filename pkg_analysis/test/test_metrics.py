@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pkg_mcap import metrics
+from pkg_analysis import metrics
 
 
 def test_constant_error_integrals():

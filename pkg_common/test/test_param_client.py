@@ -7,7 +7,7 @@ from rostest_util import run_module, start_module
 
 
 def set_param(*args, timeout=60):
-    return subprocess.run([sys.executable, "-m", "pkg_plant.param_client", *args],
+    return subprocess.run([sys.executable, "-m", "pkg_common.param_client", *args],
                           capture_output=True, text=True, timeout=timeout)
 
 
@@ -30,7 +30,7 @@ def test_set_accept_refuse_and_missing_node(ros_domain):
 
 
 def test_malformed_assignment_is_a_usage_error(ros_domain):
-    proc = run_module("pkg_plant.param_client")  # no arguments at all
+    proc = run_module("pkg_common.param_client")  # no arguments at all
     assert proc.returncode == 2
     proc = set_param("controller", "law=fpt_svd")
     assert proc.returncode == 2 and "NAME:=VALUE" in proc.stderr

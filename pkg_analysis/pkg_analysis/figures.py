@@ -10,7 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from pkg_plant.params import JOINT_NAMES, PlantParams  # noqa: E402
+from pkg_common.names import JOINT_NAMES  # noqa: E402
+from pkg_plant.params import PlantParams  # noqa: E402
 
 COLORS = ("black", "tab:blue", "tab:green")  # axes 1, 2, 3 as in the paper's Fig. 5
 UNITS = ("rad", "rad", "m")

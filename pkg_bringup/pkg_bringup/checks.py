@@ -1,0 +1,138 @@
+"""Everything a run is given, checked before anything starts: scenario, law, sync, duration,
+every node's parameters (by the nodes' own ``configure``), and the output folder.
+
+The scenarios are ``config/<name>.yaml`` of this package, found through its share directory
+(``share/pkg_bringup/config``) with ament_index, in a colcon install as in ``.venv``.
+"""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
+
+import yaml
+from pkg_common.names import NODES
+from pkg_common.validation import ParameterError, coerce, parameter_kind
+
+
+class ExperimentError(RuntimeError):
+    def __init__(self, node: str, message: str):
+        super().__init__(f"{node}: {message}")
+        self.node = node
+
+
+def config_dir() -> Path:
+    from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+    try:
+        return Path(get_package_share_directory("pkg_bringup")) / "config"
+    except PackageNotFoundError:
+        raise ExperimentError("experiment", "pkg_bringup's share directory is not on "
+                              "AMENT_PREFIX_PATH (source scripts/setup_env.sh or a colcon "
+                              "install's setup)") from None
+
+
+def scenarios() -> list[str]:
+    return sorted(p.stem for p in config_dir().glob("*.yaml"))
+
+
+def scenario_file(name: str) -> Path:
+    path = config_dir() / f"{name}.yaml"
+    if not path.is_file():
+        raise ExperimentError("experiment", f"unknown scenario '{name}'; one of "
+                              + ", ".join(scenarios()))
+    return path
+
+
+def law_names() -> tuple:
+    from pkg_controllers.laws import LAWS
+
+    return LAWS
+
+
+def parse_overrides(items) -> dict:
+    """``NODE:NAME:=VALUE`` items -> {node: {name: value text}}."""
+    extra: dict = {}
+    for item in items:
+        node, sep, assignment = item.partition(":")
+        name, sep2, value = assignment.partition(":=")
+        if not sep or not sep2 or not name or node not in NODES:
+            raise ExperimentError("experiment", f"--param {item!r}: expected NODE:NAME:=VALUE "
+                                  "with NODE one of " + ", ".join(NODES))
+        extra.setdefault(node, {})[name] = value
+    return extra
+
+
+def _flatten(section: dict, prefix: str = "") -> dict:
+    out = {}
+    for key, value in (section or {}).items():
+        if isinstance(value, dict):
+            out |= _flatten(value, f"{prefix}{key}.")
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
+def _node_values(node: str, defaults: dict, file_values: dict, overrides: dict) -> dict:
+    values = dict(defaults)
+    for source, given in (("the scenario file", file_values), ("--param", overrides)):
+        for name, value in given.items():
+            if name not in defaults:
+                near = difflib.get_close_matches(name, list(defaults), n=1, cutoff=0.6)
+                hint = f"; did you mean '{near[0]}'?" if near else ""
+                raise ExperimentError(node, f"'{name}' (from {source}) is not a parameter of "
+                                      f"{node}{hint}")
+            if isinstance(value, str) and source == "--param":
+                value = yaml.safe_load(value) if value.strip() else value
+            try:
+                values[name] = coerce(name, value, parameter_kind(defaults[name]))
+            except ParameterError as err:
+                raise ExperimentError(node, str(err)) from None
+    return values
+
+
+def check_run(scenario: str, law: str, sync: str, duration: float, extra: dict) -> bool:
+    """Check the run's every parameter as its node will; returns whether the scenario has a
+    disturbance. Raises ExperimentError naming the node and the parameter."""
+    from pkg_controllers.laws import configure as configure_controller
+    from pkg_controllers.laws import defaults as controller_defaults
+    from pkg_disturbance.disturbance_node import configure as configure_disturbance
+    from pkg_disturbance.disturbance_node import defaults as disturbance_defaults
+    from pkg_plant.run_settings import configure as configure_plant
+    from pkg_plant.run_settings import defaults as plant_defaults
+
+    if law not in law_names():
+        raise ExperimentError("experiment", f"unknown law '{law}'; one of "
+                              + ", ".join(law_names()))
+    document = yaml.safe_load(scenario_file(scenario).read_text()) or {}
+    sections = {n: _flatten((document.get(n) or {}).get("ros__parameters", {})) for n in NODES}
+    fixed = {"plant": {"sync": sync, "duration": duration}, "controller": {"law": law},
+             "disturbance": {"sync": sync}}
+    checks = {"plant": (plant_defaults, configure_plant),
+              "controller": (controller_defaults, configure_controller),
+              "disturbance": (disturbance_defaults, configure_disturbance)}
+    values = {}
+    for node, (defaults, configure) in checks.items():
+        values[node] = _node_values(node, defaults(), sections[node] | fixed[node],
+                                    extra.get(node, {}))
+        try:
+            configure(values[node])
+        except ParameterError as err:
+            raise ExperimentError(node, str(err)) from None
+    return bool(values["plant"]["use_disturbance"])
+
+
+def prepare_out(out: Path) -> bool:
+    """Make the output folder; returns whether it was created here. A folder that holds a
+    bag, a path that is a file, or one that cannot be made is refused in one line."""
+    if out.exists() and not out.is_dir():
+        raise ExperimentError("experiment", f"--out {out} exists and is not a folder")
+    if (out / "metadata.yaml").exists():
+        raise ExperimentError("experiment", f"{out} already holds a bag; choose another --out")
+    created = not out.exists()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ExperimentError("experiment", f"--out {out}: cannot create it "
+                              f"({err.strerror or err})") from None
+    return created

@@ -1,0 +1,236 @@
+"""One run of the graph: plant, controller, disturbance (when the scenario has one) and
+recorder, as separate processes (default) or composed in one (``--compose``), in a private
+ROS_DOMAIN_ID with localhost discovery.
+
+    python -m pkg_bringup.experiment --scenario NAME --law LAW [--sync lockstep|realtime]
+                                     [--duration S] [--out DIR] [--domain N] [--compose]
+                                     [--param NODE:NAME:=VALUE ...]
+
+Every argument and parameter is checked before anything starts (:mod:`pkg_bringup.checks`).
+DIR gets the bag (metadata.yaml + .mcap) and logs/<node>.log. The plant ends the run; the
+controller and disturbance are then stopped with SIGINT (they wait until the recorder has
+acknowledged their messages), and the recorder last. A node that fails ends the run with its
+name and the tail of its log; Ctrl-C, SIGTERM and SIGHUP stop everything and keep the bag
+readable. A run that fails at start-up (a node refusing its parameters) leaves no folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pkg_common.names import GRAPH_TOPICS
+
+from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
+
+EXIT_BAD_PARAMETER = 2
+
+
+def _die_with_parent() -> None:
+    """In the child: SIGTERM when the experiment process dies, even by SIGKILL (Linux)."""
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+@dataclass
+class Node:
+    name: str
+    args: list
+    log: Path
+    proc: subprocess.Popen | None = None
+
+    def start(self, env) -> None:
+        with open(self.log, "w") as handle:  # the child keeps its own descriptor
+            self.proc = subprocess.Popen(
+                [sys.executable, "-m", *self.args], stdout=handle, stderr=subprocess.STDOUT,
+                env=env, start_new_session=True,  # Ctrl-C reaches us, not them
+                preexec_fn=_die_with_parent)
+
+    def tail(self, lines: int = 15) -> str:
+        text = self.log.read_text(errors="replace").splitlines() if self.log.exists() else []
+        return "\n".join("    " + line for line in text[-lines:])
+
+    def stop(self, timeout: float) -> int | None:
+        if self.proc is None:
+            return None
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        return self.proc.returncode
+
+
+@dataclass
+class RunResult:
+    out: Path
+    code: int
+    wall_s: float
+    failed: str = ""
+    nodes: dict = field(default_factory=dict)
+
+
+class Stopped(Exception):
+    """SIGTERM or SIGHUP: stop the run as Ctrl-C does."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.code = 128 + signum
+
+
+def build_commands(scenario: str, law: str, sync: str, duration: float, out: Path,
+                   extra: dict | None = None) -> dict:
+    """node name -> [module, --ros-args ...], in start order (the plant last)."""
+    params_file = scenario_file(scenario)
+    disturbed = bool(check_run(scenario, law, sync, duration, extra or {}))
+    common = ["--ros-args", "--params-file", str(params_file)]
+    extra = extra or {}
+
+    def p(node, **values):
+        values |= extra.get(node, {})
+        return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
+
+    topics = "[" + ",".join(GRAPH_TOPICS) + "]"
+    commands = {"recorder": ["pkg_mcap.recorder_node", *common,
+                             *p("recorder", output=out, topics=topics,
+                                sim_clock="true" if sync == "lockstep" else "false")],
+                "controller": ["pkg_controllers.controller_node", *common,
+                               *p("controller", law=law)]}
+    if disturbed:
+        commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
+                                   *p("disturbance", sync=sync)]
+    commands["plant"] = ["pkg_plant.plant_node", *common,
+                         *p("plant", sync=sync, duration=duration,
+                            min_subscribers=len(commands))]
+    return commands
+
+
+def build_nodes(commands: dict, logs: Path, compose: bool) -> list[Node]:
+    if compose:
+        return [Node("graph", ["pkg_bringup.compose", json.dumps(commands)], logs / "graph.log")]
+    return [Node(name, args, logs / f"{name}.log") for name, args in commands.items()]
+
+
+def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: float = 20.0,
+                   out: Path = Path("runs/run"), domain: int | None = None,
+                   extra: dict | None = None, log=print, compose: bool = False) -> RunResult:
+    out = Path(out)
+    commands = build_commands(scenario, law, sync, duration, out, extra)  # checks everything
+    created = prepare_out(out)
+    logs = out / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    nodes = build_nodes(commands, logs, compose)
+    if domain is None:  # the caller's domain, else a private one
+        domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or random.randint(1, 200)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1",
+           "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE",
+                                                           "LOCALHOST")}
+    log(f"experiment: {scenario} / {law} / {sync}, {duration} s, "
+        f"{'composed' if compose else 'processes'}, ROS_DOMAIN_ID={domain}, out {out}")
+    started = time.monotonic()
+    plant = nodes[-1]
+    failed, code = "", 0
+    previous = {sig: signal.signal(sig, _raise_stopped) for sig in (signal.SIGTERM,
+                                                                     signal.SIGHUP)}
+    try:
+        for node in nodes:
+            node.start(env)
+        while plant.proc.poll() is None:
+            for node in nodes[:-1]:
+                if node.proc.poll() is not None:
+                    raise ExperimentError(node.name, f"exited with {node.proc.returncode} "
+                                          f"before the plant finished:\n{node.tail()}")
+            try:
+                plant.proc.wait(timeout=0.2)
+            except subprocess.TimeoutExpired:
+                pass
+        if plant.proc.returncode != 0:
+            raise ExperimentError(plant.name, f"exited with {plant.proc.returncode}:\n"
+                                  f"{plant.tail()}")
+    except ExperimentError as err:
+        failed, code = err.node, 1
+        log(f"experiment: FAILED: {err}")
+    except (KeyboardInterrupt, Stopped) as err:
+        failed, code = "interrupted", getattr(err, "code", 130)
+        log("experiment: interrupted; stopping the nodes and closing the bag")
+    finally:
+        for node in reversed(nodes[:-1]):  # disturbance, controller, then the recorder last
+            node.stop(timeout=20)
+        plant.stop(timeout=10)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    codes = {n.name: n.proc.returncode if n.proc else None for n in nodes}
+    if created and EXIT_BAD_PARAMETER in codes.values():
+        shutil.rmtree(out, ignore_errors=True)  # refused at start-up: leave nothing behind
+        code = EXIT_BAD_PARAMETER
+    return RunResult(out, code, time.monotonic() - started, failed, codes)
+
+
+def _raise_stopped(signum, frame):
+    raise Stopped(signum)
+
+
+def parse_args(argv):
+    from .checks import law_names, scenarios
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", required=True, help=", ".join(scenarios()))
+    parser.add_argument("--law", required=True, help=", ".join(law_names()))
+    parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--domain", type=int, default=None)
+    parser.add_argument("--compose", action="store_true",
+                        help="run the nodes in one process on one executor")
+    parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                        help="override one node's parameter, e.g. controller:fpt_svd.K:=10.0")
+    return parser.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    out = args.out or Path("runs") / f"{args.scenario}-{args.law}"
+    try:
+        extra = parse_overrides(args.param)
+        result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
+                                args.domain, extra, log=lambda m: print(m, file=sys.stderr),
+                                compose=args.compose)
+    except ExperimentError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return EXIT_BAD_PARAMETER
+    if result.code == EXIT_BAD_PARAMETER:
+        print(f"experiment: a node refused its parameters; nothing kept in {out}",
+              file=sys.stderr)
+        return result.code
+    if (out / "metadata.yaml").exists():
+        from pkg_analysis.analyze import analyse
+        from pkg_analysis.report import table
+        from pkg_mcap.reader import BagError
+
+        try:
+            summaries, _, _ = analyse([out], out / "analysis", make_figures=False,
+                                      log=lambda m: print(m, file=sys.stderr))
+            print(table(summaries))
+        except BagError as err:
+            print(f"no metrics: {err}", file=sys.stderr)
+    print(f"experiment: {'ok' if result.code == 0 else 'failed'} in {result.wall_s:.1f} s; "
+          f"bag and logs in {out}", file=sys.stderr)
+    return result.code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,65 @@
+"""Messages <-> numbers for the nodes: QoS, stamps, JointState building and checking."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from .names import JOINT_NAMES
+
+
+def graph_qos(depth: int = 1000, transient_local: bool = False) -> QoSProfile:
+    """Reliable, keep-last ``depth``: the lockstep graph must not drop a message."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=(
+            DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE
+        ),
+    )
+
+
+def ns_to_stamp(ns: int) -> Time:
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_to_ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def joint_state(stamp_ns: int, names, position=(), velocity=(), effort=()) -> JointState:
+    msg = JointState()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.name = list(names)
+    msg.position = [float(v) for v in position]
+    msg.velocity = [float(v) for v in velocity]
+    msg.effort = [float(v) for v in effort]
+    return msg
+
+
+def check_joint_values(names, arrays: dict, expected=JOINT_NAMES):
+    """``arrays`` (field -> values) as tuples of floats, or the reason they are refused.
+
+    Returns ``(values, None)`` or ``(None, reason)``. The joint names must be exactly
+    ``expected`` in that order: a reordered message is refused rather than silently permuted.
+    """
+    if tuple(names) != tuple(expected):
+        return None, f"joint names {list(names)} (expected {list(expected)})"
+    values = []
+    for field, data in arrays.items():
+        if len(data) != len(expected):
+            return None, f"{field} has {len(data)} values (expected {len(expected)})"
+        data = tuple(float(v) for v in data)
+        if not all(math.isfinite(v) for v in data):
+            return None, f"{field} is not finite: {list(data)}"
+        values.append(data)
+    return tuple(values), None
+
+
+def check_joint_message(msg: JointState, fields: tuple[str, ...], names=JOINT_NAMES):
+    """The named fields of a JointState message, checked as :func:`check_joint_values`."""
+    return check_joint_values(msg.name, {f: getattr(msg, f) for f in fields}, names)

@@ -1,0 +1,149 @@
+"""The Jazzy main idiom for every node of the lab, and the executor choice."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from typing import Callable
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from .validation import ParameterError
+
+EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETER = 0, 1, 2
+EXECUTORS = ("events", "single")
+
+
+def set_default_environment() -> None:
+    """Localhost discovery unless the user chose otherwise (DESIGN: Runtime)."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def make_executor(context):
+    """The executor named by ``LAB_EXECUTOR``.
+
+    'events' (the default) is rclpy.experimental.EventsExecutor, about twice the lockstep
+    speed of 'single', the SingleThreadedExecutor (``scripts/bench.sh graph`` compares them).
+    """
+    choice = os.environ.get("LAB_EXECUTOR", "events")
+    if choice == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=context)
+    if choice != "single":
+        raise ParameterError("LAB_EXECUTOR", choice, "one of " + ", ".join(EXECUTORS))
+    return SingleThreadedExecutor(context=context)
+
+
+def _node_name(factory) -> str:
+    return getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
+
+
+def malformed_argument(argv: list) -> str | None:
+    """The first malformed ROS argument in ``argv``, quoted with what is wrong, or None.
+
+    rcl would refuse these too, but with a log line of its own and an RCLError; checking
+    them first gives one line that names the argument."""
+    ros, inside = [], False
+    for arg in argv:
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside:
+            ros.append(arg)
+    for i, arg in enumerate(ros):
+        value = ros[i + 1] if i + 1 < len(ros) else None
+        if arg in ("-p", "--param"):
+            name, sep, text = (value or "").partition(":=")
+            if value is None or not sep or not name or not text:
+                return (f"'{arg} {value or ''}'".replace(" '", "'") +
+                        " is not NAME:=VALUE (a value is required; quote an empty string "
+                        "as '')")
+        elif arg == "--params-file":
+            if value is None or not os.path.isfile(value):
+                return f"'--params-file {value or ''}': no such file"
+    return None
+
+
+def init_context(args, name: str):
+    """An initialised Context for ``args``, or None after printing why the ROS arguments
+    are malformed (``-p bag:=``, ``-p dt``, a missing ``--params-file``)."""
+    argv = sys.argv if args is None else list(args)
+    problem = malformed_argument(argv)
+    if problem is None:
+        context = rclpy.Context()
+        try:
+            rclpy.init(args=args, context=context,
+                       signal_handler_options=SignalHandlerOptions.NO)
+            return context
+        except Exception as err:  # noqa: BLE001 (rclpy raises _rclpy.RCLError)
+            ros = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else argv[1:]
+            detail = str(err).splitlines()[0] if str(err) else type(err).__name__
+            problem = f"{' '.join(ros)!r}: {detail}"
+    print(f"[ERROR] {name}: malformed ROS arguments: {problem}", file=sys.stderr, flush=True)
+    return None
+
+
+def run_node(factory: Callable[..., Node], args=None, executor_factory=make_executor):
+    """Build the node with ``factory(context=...)``, spin it, and return the exit code.
+
+    A node may expose ``done`` (an ``rclpy.task.Future`` whose result is the exit code) and
+    ``shutdown_hook()`` (called before destruction, e.g. to flush a file). A ParameterError at
+    start-up is logged without a traceback and exits with code 2, as do malformed arguments.
+
+    SIGINT, SIGTERM and SIGHUP stop the spinning and run ``shutdown_hook`` while the context is
+    still valid (so publishers can wait until the recorder acknowledged their messages); only
+    then is the context shut down.
+    """
+    return run_nodes([factory], args, executor_factory)
+
+
+def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
+    """Several nodes in one process on one executor (a component container, as
+    ``run_experiment.sh --compose`` runs the graph). The run ends when the first node that
+    has ``done`` is done; shutdown hooks then run in the order of ``factories``."""
+    set_default_environment()
+    name = "+".join(_node_name(f) for f in factories)
+    context = init_context(args, name)
+    if context is None:
+        return EXIT_BAD_PARAMETER
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    nodes = []
+    code = EXIT_OK
+    try:
+        try:
+            for factory in factories:
+                nodes.append(factory(context=context))
+            executor = executor_factory(context)
+        except ParameterError as err:
+            print(f"[ERROR] {_node_name(factories[len(nodes)])}: {err}", file=sys.stderr,
+                  flush=True)
+            return EXIT_BAD_PARAMETER
+        for node in nodes:
+            executor.add_node(node)
+        done = next((n.done for n in nodes if getattr(n, "done", None) is not None), None)
+        while not stop.is_set() and context.ok() and not (done is not None and done.done()):
+            executor.spin_once(timeout_sec=0.1)
+        if done is not None and done.done():
+            code = done.result()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for node in nodes:
+            hook = getattr(node, "shutdown_hook", None)
+            if hook is not None and context.ok():
+                hook()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code

@@ -1,0 +1,83 @@
+"""The per-state logic of a controller, shared by ``controller_node`` and the in-process loop.
+
+For each measured state (stamp t_n, q, q̇, and the drive the plant applied): a repeated stamp
+is answered again as before; a pending law or configuration takes over, restarted from this
+state; dt is the difference of the stamps (``nominal_dt`` at a (re)start, and a restart when a
+stamp goes back); the command is saturated to ``effort_limit``; a non-finite command becomes
+zeros and the law restarts at the next state. Because the graph and the oracle both run this,
+"the lockstep graph equals the in-process loop" holds by construction. No rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pkg_plant.stepper import saturate
+
+from .law import LawOutput
+
+ZERO3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Answer:
+    stamp_ns: int  # the stamp of the state it answers
+    effort: tuple  # Q_n after saturation [N·m, N·m, N]
+    output: LawOutput  # everything else the law returned
+    repeated: bool = False  # a re-sent state: the same answer again
+    notes: tuple = ()  # (level, message) worth logging: 'info' | 'warn' | 'error'
+
+
+class LawRunner:
+    def __init__(self, law, effort_limit: float = 1.0e5, nominal_dt: float = 0.001):
+        self.law, self.effort_limit, self.nominal_dt = law, effort_limit, nominal_dt
+        self._pending = None  # (law, effort_limit, nominal_dt), taken at the next state
+        self._needs_reset = True
+        self.last: Answer | None = None
+        self.counts = {"answered": 0, "repeated": 0, "out_of_region": 0}
+
+    def replace(self, law, effort_limit: float, nominal_dt: float) -> None:
+        """Switch to ``law`` (and limits) at the next state, restarted from it."""
+        self._pending = (law, effort_limit, nominal_dt)
+
+    def answer(self, stamp_ns: int, q, qd, applied=None) -> Answer:
+        last = self.last
+        if last is not None and stamp_ns == last.stamp_ns:
+            self.counts["repeated"] += 1
+            return Answer(stamp_ns, last.effort, last.output, repeated=True)
+        t = stamp_ns / 1e9
+        notes = []
+        if self._pending is not None:
+            old = self.law.name
+            (self.law, self.effort_limit, self.nominal_dt), self._pending = self._pending, None
+            self._needs_reset = True
+            notes.append(("info", f"controller: {old} -> {self.law.name} at t={t:.3f} s"))
+        dt = self.nominal_dt
+        if self._needs_reset or last is None:
+            self.law.reset(t, q, qd)
+            self._needs_reset = False
+        elif stamp_ns <= last.stamp_ns:
+            notes.append(("warn", f"state stamp went back in time ({stamp_ns} ns); "
+                                  "restarting the law"))
+            self.law.reset(t, q, qd)
+        else:
+            dt = (stamp_ns - last.stamp_ns) / 1e9
+            observe = getattr(self.law, "observe_applied", None)
+            if applied is not None and observe is not None:
+                observe(applied)
+        out = self.law.update(t, dt, q, qd)
+        effort, _ = saturate(out.effort, self.effort_limit)
+        if not all(map(math.isfinite, effort)):
+            notes.append(("error", f"law {self.law.name} gave a non-finite command at "
+                                   f"t={t} s; sending zeros and restarting it"))
+            effort = ZERO3
+            self._needs_reset = True
+        if out.internals.get("out_of_region"):
+            self.counts["out_of_region"] += 1
+            notes.append(("warn", f"{self.law.name} left its region of convergence at "
+                                  f"t={t:.3f} s ({self.counts['out_of_region']} steps so far); "
+                                  "iteration restarted, command clipped"))
+        self.counts["answered"] += 1
+        self.last = Answer(stamp_ns, effort, out, notes=tuple(notes))
+        return self.last
