@@ -6,11 +6,11 @@
   <description>Node plumbing shared by the lab: runner, parameters, param_client, names, the JointState wire format</description>
   <maintainer email="lab@localhost">Adaptive control lab</maintainer>
   <license>Apache-2.0</license>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>builtin_interfaces</exec_depend>
-  <exec_depend>rcl_interfaces</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

@@ -6,9 +6,13 @@
   <description>rosbag2-compatible MCAP recorder, replay, reader and analysis</description>
   <maintainer email="lab@localhost">Adaptive control lab</maintainer>
   <license>Apache-2.0</license>
-  <exec_depend>pkg_plant</exec_depend>
-  <exec_depend>rclpy</exec_depend>
+  <exec_depend>pkg_common</exec_depend>
+  <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>
     <build_type>ament_python</build_type>

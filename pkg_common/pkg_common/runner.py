@@ -12,6 +12,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 from .validation import ParameterError
 
@@ -130,8 +131,11 @@ def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
         for node in nodes:
             executor.add_node(node)
         done = next((n.done for n in nodes if getattr(n, "done", None) is not None), None)
-        while not stop.is_set() and context.ok() and not (done is not None and done.done()):
-            executor.spin_once(timeout_sec=0.1)
+        target = done if done is not None else Future()
+        # Many events per call, back in Python every 0.1 s to see a signal: spin_once per
+        # event cost 7 % of a composed lockstep run in the loop's own checks (py-spy).
+        while not stop.is_set() and context.ok() and not target.done():
+            executor.spin_until_future_complete(target, timeout_sec=0.1)
         if done is not None and done.done():
             code = done.result()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -57,12 +57,14 @@ class JointStateWire:
         for name in self.names:
             add_string(name)
         blocks = []
+        self.array_offsets = []  # byte offset of each array's first float64
         for count in self.lengths:
             put(struct.pack("<I", count), _pad(offset, 4))
             if count:
                 pad = _pad(offset, 8)
                 const.extend(b"\x00" * pad)
                 offset += pad
+            self.array_offsets.append(offset)
             blocks.append(bytes(const))
             fmt.append(f"{len(const)}s{count}d")
             offset += 8 * count
@@ -70,7 +72,7 @@ class JointStateWire:
         self._struct = struct.Struct("".join(fmt))
         self.size = self._struct.size
         self._blocks = blocks
-        self._checked = [(start, start + len(data), data) for start, data in checked]
+        self.checked = [(start, start + len(data), data) for start, data in checked]
 
     def encode(self, stamp_ns: int, position=(), velocity=(), effort=()) -> bytes:
         """The CDR bytes of the message; each array must have this shape's length."""
@@ -84,7 +86,7 @@ class JointStateWire:
         not a message of this shape (other names, lengths or encoding)."""
         if len(data) < self.size or data[:4] != ENCAPSULATION:  # rclpy may add a few bytes
             return None
-        for start, end, block in self._checked:
+        for start, end, block in self.checked:
             if data[start:end] != block:
                 return None
         values = self._struct.unpack_from(data)

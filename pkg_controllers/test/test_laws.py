@@ -178,3 +178,32 @@ def test_alpha_max_zero_is_the_literal_estimate():
         buffer = 0.2 * buffer + raw[k]
         assert used[k] == 0.8 * buffer
     assert raw.max() > 1.0  # the literal estimate exceeds the default bound
+
+
+@pytest.mark.parametrize("variant", ["paper", "lagrangian"])
+def test_slotine_li_error_equation_4(variant):
+    """Eq (4): with the law (3) acting on the plant (2), H Ṡ + C S + K_D S = Y p̃, p̃ = p̂ - p.
+    Ṡ = q̈ - v̇ with q̈ from the plant's own forward dynamics under the law's Q."""
+    from pkg_controllers.slotine_li import SlotineLi, SlotineLiConfig
+    from pkg_plant import model
+
+    rng = np.random.default_rng(4)
+    true = PlantParams()
+    for _ in range(20):
+        q, qd = rng.uniform(-1.5, 1.5, 3), rng.uniform(-2, 2, 3)
+        estimate = PlantParams(M=rng.uniform(1, 8), m1=rng.uniform(1, 8), m2=rng.uniform(1, 8))
+        law = SlotineLi(SlotineLiConfig(estimate=estimate, variant=variant))
+        t = rng.uniform(0, 10)
+        out = law.update(t, 1e-3, tuple(q), tuple(qd))
+        qn, qdn, _ = law.config.trajectory.sample(t)
+        lam, kd = law.config.gains.Lambda, law.config.gains.kd
+        e, ed = q - np.array(qn), qd - np.array(qdn)
+        s_vec, v = ed + lam * e, np.array(qdn) - lam * e
+        qdd = np.array(model.forward_dynamics(tuple(q), tuple(qd), tuple(out.effort), true,
+                                              variant))
+        s_dot = qdd - np.asarray(out.qdd_demand)  # Ṡ = q̈ - v̇
+        lhs = model.inertia(q, true) @ s_dot + model.coriolis(q, qd, true, variant) @ s_vec \
+            + kd * s_vec
+        p_tilde = model.parameter_vector(estimate) - model.parameter_vector(true)
+        rhs = model.regressor(q, qd, v, np.asarray(out.qdd_demand), true, variant) @ p_tilde
+        np.testing.assert_allclose(lhs, rhs, rtol=1e-9, atol=1e-8 * np.abs(lhs).max())

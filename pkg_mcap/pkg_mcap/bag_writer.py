@@ -9,15 +9,19 @@ chunk, so that a killed recorder loses at most what arrived since the last flush
 from __future__ import annotations
 
 import io
+import struct
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from .msgdefs import definition_text, type_hash
 
 ROS_DISTRO = "jazzy"
+MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # MCAP Message record: opcode, length, then fields
+MESSAGE_OPCODE = 0x05
 INFINITE = {"sec": 9223372036, "nsec": 854775807}
 
 
@@ -84,11 +88,48 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None):
         t = self.topics[topic]
-        self.writer.add_message(t.channel_id, log_time, data,
-                                publish_time if publish_time is not None else log_time, t.count)
+        self._add_message(t.channel_id, log_time, data,
+                          publish_time if publish_time is not None else log_time, t.count)
         t.count += 1
         self.start_ns = log_time if self.start_ns is None else min(self.start_ns, log_time)
         self.end_ns = log_time if self.end_ns is None else max(self.end_ns, log_time)
+
+    def _add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
+                     sequence: int) -> None:
+        """mcap.Writer.add_message (mcap 1.6.0, pinned), with the record packed in one call.
+
+        The library's own add_message builds a Message object and writes it field by field:
+        5.7 µs a message, a fifth of a composed lockstep run's time in the recorder (py-spy);
+        this does the same bookkeeping in about 1.5 µs. The round-trip tests read the result
+        with mcap's and rosbags' readers."""
+        writer = self.writer
+        chunk = writer._Writer__chunk_builder
+        if chunk is None:
+            writer.add_message(channel_id, log_time, data, publish_time, sequence)
+            return
+        stats = writer._Writer__statistics
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        buffer = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel_id)
+        if index is None:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                     records=[])
+        index.records.append((log_time, buffer.tell()))
+        chunk.num_messages += 1
+        buffer.write(MESSAGE_HEADER.pack(MESSAGE_OPCODE, 22 + len(data), channel_id, sequence,
+                                         log_time, publish_time))
+        buffer.write(data)
+        if buffer.tell() > writer._Writer__chunk_size:
+            writer._Writer__finalize_chunk()
 
     def flush(self) -> None:
         self.writer.flush()

@@ -6,19 +6,26 @@ it finished) is read up to its last complete record and reported as truncated.
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 import yaml
-from mcap.records import Channel, Footer, Message, Schema
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import StreamReader
+from pkg_common.wire import JointStateWire
 
 from .cdr import decode_joint_state, stamp_ns
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
+_RECORD = struct.Struct("<BQ")  # opcode, length
+_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
 
 
 class BagError(Exception):
@@ -94,48 +101,130 @@ def resolve(path) -> tuple[Path, dict]:
     return candidates[0], meta
 
 
+def _chunk_data(chunk: Chunk) -> bytes:
+    if chunk.compression == "zstd":
+        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(chunk.data)
+    if chunk.compression == "":
+        return chunk.data
+    raise BagError(f"chunk compression '{chunk.compression}' is not supported")
+
+
+def _chunk_records(chunk: Chunk):
+    """The records of a chunk: Schema and Channel objects, and messages as (channel_id,
+    log_time, data) tuples.
+
+    mcap's StreamReader parses each message field by field: 1.9 s of the 5.6 s that the
+    analysis of a 20 s run took (cProfile); this loop takes about 0.2 s for the same chunks."""
+    data = _chunk_data(chunk)
+    pos, end = 0, len(data)
+    while pos + 9 <= end:
+        opcode, length = _RECORD.unpack_from(data, pos)
+        pos += 9
+        if pos + length > end:
+            raise ValueError("a record runs past the end of its chunk")
+        if opcode == 0x05:
+            channel_id, _seq, log_time, _publish = _MESSAGE.unpack_from(data, pos)
+            yield channel_id, log_time, data[pos + 22:pos + length]
+        elif opcode in (0x03, 0x04):
+            record_stream = ReadDataStream(BytesIO(data[pos:pos + length]))
+            yield (Schema.read(record_stream) if opcode == 0x03 else Channel.read(record_stream))
+        pos += length
+
+
+def _records(stream):
+    """Every record of an MCAP stream, chunks opened; messages as (channel, log_time, data)."""
+    for record in StreamReader(stream, skip_magic=False, emit_chunks=True).records:
+        if isinstance(record, Chunk):
+            yield from _chunk_records(record)
+        elif isinstance(record, Message):
+            yield record.channel_id, record.log_time, record.data
+        else:
+            yield record
+
+
 class _Collector:
     def __init__(self, topic: str, type_name: str):
         self.topic, self.type = topic, type_name
-        self.log_time, self.stamp, self.rows, self.raw = [], [], [], []
+        self.log_time, self.data = [], []
 
     def add(self, log_time: int, data: bytes) -> None:
         self.log_time.append(log_time)
-        if self.type == JOINT_STATE:
-            stamp, names, *arrays = decode_joint_state(data)
-            self.stamp.append(stamp)
-            self.rows.append((tuple(names), arrays))
-        elif self.type == CLOCK:
-            self.stamp.append(stamp_ns(data))
-        else:
-            self.stamp.append(log_time)
-            self.raw.append(data)
+        self.data.append(data)
 
     def series(self) -> TopicSeries:
-        n = len(self.log_time)
         out = TopicSeries(self.topic, self.type, np.array(self.log_time, dtype=np.int64),
-                          np.array(self.stamp, dtype=np.int64), raw=self.raw)
-        if self.type != JOINT_STATE:
-            return out
-        distinct = {row_names for row_names, _ in self.rows}
-        names: list[str] = []
-        for row_names in dict.fromkeys(row_names for row_names, _ in self.rows):
-            names += [x for x in row_names if x not in names]
-        out.names = tuple(names)
-        for k, fname in enumerate(("position", "velocity", "effort")):
-            lengths = {len(arrays[k]) for _, arrays in self.rows}
-            if len(distinct) == 1 and lengths == {len(names)}:  # the usual case: one stack
-                out.arrays[fname] = np.array([arrays[k] for _, arrays in self.rows],
-                                             dtype=float).reshape(n, len(names))
-                continue
-            table = np.full((n, len(names)), np.nan)
-            index = {name: i for i, name in enumerate(names)}
-            for i, (row_names, arrays) in enumerate(self.rows):
-                values = arrays[k]
-                if len(values) == len(row_names):
-                    table[i, [index[x] for x in row_names]] = values
-            out.arrays[fname] = table
+                          np.array(self.log_time, dtype=np.int64))
+        if self.type == JOINT_STATE:
+            stamps, names, arrays = _joint_states(self.data)
+            out.stamp, out.names, out.arrays = stamps, names, arrays
+        elif self.type == CLOCK:
+            out.stamp = np.array([stamp_ns(d) for d in self.data], dtype=np.int64)
+        else:
+            out.raw = self.data
         return out
+
+
+def _joint_states(datas: list):
+    """(stamps, names, arrays) of JointState messages. When they all share one shape (the
+    graph's case) they are decoded column-wise with numpy; else message by message."""
+    if not datas:
+        return np.zeros(0, dtype=np.int64), (), {f: np.zeros((0, 0)) for f in FIELDS}
+    _, names, *first = decode_joint_state(datas[0])
+    lengths = [len(a) for a in first]
+    if any(n not in (0, len(names)) for n in lengths):
+        return _joint_states_one_by_one(datas)
+    wire = JointStateWire(names, *lengths)
+    table = _same_shape(datas, wire)
+    if table is None:
+        return _joint_states_one_by_one(datas)
+    stamps = table[:, 4:8].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000 + \
+        table[:, 8:12].copy().view("<u4")[:, 0]
+    arrays = {}
+    for field_name, offset, count in zip(FIELDS, wire.array_offsets, wire.lengths):
+        if count == 0:  # e.g. the empty velocity of a command: no values, NaN
+            arrays[field_name] = np.full((len(datas), len(names)), np.nan)
+            continue
+        block = np.ascontiguousarray(table[:, offset:offset + 8 * count])
+        arrays[field_name] = block.view("<f8").reshape(len(datas), count)
+    return stamps, tuple(names), arrays
+
+
+def _same_shape(datas: list, wire: JointStateWire):
+    """All messages as rows of one (N, size) byte table, or None when one differs."""
+    size = wire.size
+    if any(len(d) < size for d in datas):
+        return None
+    table = np.frombuffer(b"".join(d[:size] for d in datas), dtype=np.uint8).reshape(-1, size)
+    if not (table[:, :4] == np.frombuffer(b"\x00\x01\x00\x00", np.uint8)).all():
+        return None
+    for start, end, block in wire.checked:
+        if not (table[:, start:end] == np.frombuffer(block, np.uint8)).all():
+            return None
+    return table
+
+
+FIELDS = ("position", "velocity", "effort")
+
+
+def _joint_states_one_by_one(datas: list):
+    rows = [decode_joint_state(d) for d in datas]
+    stamps = np.array([r[0] for r in rows], dtype=np.int64)
+    names: list[str] = []
+    for row_names in dict.fromkeys(tuple(r[1]) for r in rows):
+        names += [x for x in row_names if x not in names]
+    index = {name: i for i, name in enumerate(names)}
+    arrays = {}
+    for k, field_name in enumerate(FIELDS):
+        table = np.full((len(rows), len(names)), np.nan)
+        for i, (_, row_names, *values) in enumerate(rows):
+            if len(values[k]) == len(row_names):
+                table[i, [index[x] for x in row_names]] = values[k]
+        arrays[field_name] = table
+    return stamps, tuple(names), arrays
 
 
 def read_bag(path, topics=None) -> Bag:
@@ -149,11 +238,11 @@ def read_bag(path, topics=None) -> Bag:
         truncated, problem, footer = False, "", False
         wanted = set(topics) if topics else None
         try:
-            for record in StreamReader(stream, skip_magic=False).records:
-                if isinstance(record, Message):
-                    collector = collectors.get(record.channel_id)
+            for record in _records(stream):
+                if type(record) is tuple:
+                    collector = collectors.get(record[0])
                     if collector is not None:
-                        collector.add(record.log_time, record.data)
+                        collector.add(record[1], record[2])
                 elif isinstance(record, Channel):
                     channels[record.id] = record
                     if (wanted is None or record.topic in wanted) and \
@@ -196,11 +285,12 @@ def read_raw(path, topics=None) -> tuple[list[RawMessage], bool]:
             raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
         stream.seek(0)
         try:
-            for record in StreamReader(stream, skip_magic=False).records:
-                if isinstance(record, Message) and record.channel_id in channels:
-                    topic, type_name, transient = channels[record.channel_id]
-                    out.append(RawMessage(record.log_time, topic, type_name, record.data,
-                                          transient))
+            for record in _records(stream):
+                if type(record) is tuple:
+                    if record[0] in channels:
+                        topic, type_name, transient = channels[record[0]]
+                        out.append(RawMessage(record[1], topic, type_name, record[2],
+                                              transient))
                 elif isinstance(record, Channel) and (wanted is None or record.topic in wanted):
                     schema = schemas.get(record.schema_id)
                     qos = record.metadata.get("offered_qos_profiles", "")

@@ -6,7 +6,8 @@ with q = [q1, q2, q3] = [pendulum_1, pendulum_2, cart]. Two variants of C:
 
 - ``paper``: eq (10) as printed. Rows 1-2 carry -m_i L_i cos q_i q̇_i q̇_3, split between
   C_ii and C_i3 as eq (14) does.
-- ``lagrangian``: what the Euler-Lagrange equations of L = ½ q̇ᵀH q̇ + Σ m_i g L_i sin q_i give:
+- ``lagrangian``: what the Euler-Lagrange equations of the Lagrangian (1),
+  L = ½ Σ H_ij q̇_i q̇_j - V(q) with V = -Σ m_i g L_i sin q_i, give:
   those row 1-2 terms cancel, and Ḣ - 2C is skew-symmetric.
 
 Everything here is pure Python/numpy; the stepper and the controllers both use it.
@@ -83,7 +84,8 @@ def solve_inertia(q, p: PlantParams, rhs) -> tuple[float, float, float]:
     """H(q)⁻¹ rhs, using the arrow shape of H (zero H12): no general 3x3 solve."""
     h11, h22, h13, h23, h33 = _inertia_entries(q, p)
     r1, r2, r3 = rhs
-    # Schur complement of the diagonal block; it is M + m1 cos² q1 + m2 cos² q2 > 0.
+    # Schur complement of the diagonal block: M + m1 cos² q1 + m2 cos² q2 > 0, so that
+    # h11·h22·schur = m1 L1² m2 L2² (M + m1 + m2 - m1 sin² q1 - m2 sin² q2) = det H, eq (11).
     schur = h33 - h13 * h13 / h11 - h23 * h23 / h22
     x3 = (r3 - h13 * r1 / h11 - h23 * r2 / h22) / schur
     return (r1 - h13 * x3) / h11, (r2 - h23 * x3) / h22, x3
@@ -96,7 +98,7 @@ def forward_dynamics(q, qd, force, p: PlantParams, model: str) -> tuple[float, f
 
 
 def energy(q, qd, p: PlantParams) -> float:
-    """Total energy ½ q̇ᵀ H q̇ + V(q), V = -Σ m_i g L_i sin q_i (consistent with g(q))."""
+    """Total energy ½ q̇ᵀ H q̇ + V(q) of the Lagrangian (1), V = -Σ m_i g L_i sin q_i."""
     qd = np.asarray(qd, dtype=float)
     kinetic = 0.5 * qd @ inertia(q, p) @ qd
     potential = -p.m1 * p.g * p.L1 * math.sin(q[0]) - p.m2 * p.g * p.L2 * math.sin(q[1])
