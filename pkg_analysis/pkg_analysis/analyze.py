@@ -20,7 +20,7 @@ from .run_data import run_data
 
 
 def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",
-            extra: str = "", log=print):
+            extra: str = "", log=print, settle: float = metrics.SETTLE):
     out.mkdir(parents=True, exist_ok=True)
     summaries, figs, runs = [], {}, {}
     for path in bags:
@@ -33,14 +33,17 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
             raise BagError(f"{path}: no /joint_states messages to analyse")
         name = Path(path).name.removesuffix(".mcap")
         run = run_data(bag, name)
+        if run.nominal_source != "/controller/reference":
+            log(f"warning: {path} has no /controller/reference; the tracking error is "
+                f"measured against {run.nominal_source}")
         runs[name] = run
-        summaries.append(metrics.summarize(run))
+        summaries.append(metrics.summarize(run, settle))
         if make_figures:
             figs[name] = figures.all_figures(run, out / "figures")
         log(f"analysed {name}: {len(run.t)} states in {time.monotonic() - started:.2f} s")
     if make_figures and len(summaries) > 1:
         figs["comparison"] = figures.comparison(summaries, out / "figures" / "comparison.png")
-    report_path = report.write_report(summaries, figs, out, title, extra)
+    report_path = report.write_report(summaries, figs, out, title, extra, settle)
     return summaries, report_path, runs
 
 
@@ -50,11 +53,20 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("analysis"),
                         help="folder for figures and report.md (default: ./analysis)")
     parser.add_argument("--no-figures", action="store_true")
+    parser.add_argument("--settle", type=float, default=metrics.SETTLE,
+                        help="start of the settled window [s] (default 5)")
     args = parser.parse_args(argv)
-    args.out.mkdir(parents=True, exist_ok=True)
     try:
+        if args.out.exists() and not args.out.is_dir():
+            raise BagError(f"--out {args.out} exists and is not a folder")
+        try:
+            args.out.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise BagError(f"--out {args.out}: cannot create it ({err.strerror or err})") \
+                from None
         summaries, path, _ = analyse(args.bags, args.out, not args.no_figures,
-                                     log=lambda m: print(m, file=sys.stderr))
+                                     log=lambda m: print(m, file=sys.stderr),
+                                     settle=args.settle)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

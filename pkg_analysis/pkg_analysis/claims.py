@@ -10,21 +10,40 @@ import numpy as np
 
 from . import metrics
 
-
-def _rms(run, joints=slice(0, 2)):
-    return metrics.tracking(run.t, run.error)["rms"][joints]
+SETTLE = metrics.SETTLE
 
 
-def _bias(run, joints=slice(0, 2)):
-    m = metrics.tracking(run.t, run.error)
+def _window(run, settle):
+    if settle is None:
+        return np.ones(len(run.t), dtype=bool)
+    return run.t >= metrics.settled_start(run.t, settle)
+
+
+def _label(settle) -> str:
+    return "whole-run" if settle is None else "settled"
+
+
+def _rms(run, settle, joints=slice(0, 2)):
+    w = _window(run, settle)
+    return metrics.tracking(run.t[w], run.error[w])["rms"][joints]
+
+
+def _bias(run, settle, joints=slice(0, 2)):
+    w = _window(run, settle)
+    m = metrics.tracking(run.t[w], run.error[w])
     return np.abs(m["mean"][joints]) / m["rms"][joints]
+
+
+def _tv(run, settle, joints=slice(0, 2)):
+    w = _window(run, settle)
+    return metrics.effort(run.effort[w])["total_variation"][joints]
 
 
 def _fmt(values) -> str:
     return "[" + ", ".join(f"{v:.3g}" for v in np.atleast_1d(values)) + "]"
 
 
-def exact_adaptive_equals_fixed(runs):
+def exact_adaptive_equals_fixed(runs, settle=SETTLE):
     a, f = runs["exact-slotine_li"], runs["exact-slotine_li_fixed"]
     n = min(len(a.t), len(f.t))
     diff = np.abs(a.q[:n] - f.q[:n]).max(axis=1)
@@ -35,69 +54,104 @@ def exact_adaptive_equals_fixed(runs):
             "after t = 1 s (the start transient of q̇(0)=0)", bool(after < 1e-3))
 
 
-def imprecise_bias(runs):
+def imprecise_bias(runs, settle=SETTLE):
     sl, fpt = runs["imprecise-slotine_li"], runs["imprecise-fpt_svd"]
     fixed = runs["imprecise-slotine_li_fixed"]
-    compensate = bool(np.all(_rms(sl) < _rms(fixed)) and np.all(_rms(fpt) < _rms(fixed)))
-    centred = bool(np.all(_bias(fpt) <= 0.2) and np.all(_bias(sl) > _bias(fpt)))
+    r_sl, r_fpt, r_fixed = (_rms(x, settle) for x in (sl, fpt, fixed))
+    b_sl, b_fpt = _bias(sl, settle), _bias(fpt, settle)
+    compensate = bool(np.all(r_sl < r_fixed) and np.all(r_fpt < r_fixed))
+    centred = bool(np.all(b_fpt <= 0.2) and np.all(b_sl > b_fpt))
     return ("imprecise: both compensate; FPT/SVD error centred on zero, Slotine-Li biased "
             "(Figs. 4-6)",
-            f"RMS e1,e2: SL {_fmt(_rms(sl))}, FPT {_fmt(_rms(fpt))}, fixed SL "
-            f"{_fmt(_rms(fixed))} rad; abs(mean)/RMS: SL {_fmt(_bias(sl))}, FPT "
-            f"{_fmt(_bias(fpt))}", compensate and centred)
+            f"{_label(settle)} RMS e1,e2: SL {_fmt(r_sl)}, FPT {_fmt(r_fpt)}, fixed SL "
+            f"{_fmt(r_fixed)} rad; abs(mean)/RMS: SL {_fmt(b_sl)}, FPT {_fmt(b_fpt)}",
+            compensate and centred)
 
 
-def disturbance_mirrored(runs):
+def disturbance_mirrored(runs, settle=SETTLE):
     sl, fpt = runs["disturbance-slotine_li"], runs["disturbance-fpt_svd"]
     base = runs["imprecise-fpt_svd"]
     n = min(len(fpt.t), len(base.t))
+    w = _window(fpt, settle)[:n]
     delta = fpt.effort[:n] - base.effort[:n]  # what the disturbance added to the commands
-    corr = [float(np.corrcoef(delta[:, k], -fpt.disturbance[:n, k])[0, 1]) for k in range(3)]
-    better = bool(np.all(_rms(fpt) < _rms(sl)))
+    corr = [float(np.corrcoef(delta[w, k], -fpt.disturbance[:n][w, k])[0, 1])
+            for k in range(3)]
+    r_fpt, r_sl = _rms(fpt, settle), _rms(sl, settle)
     return ("disturbance: FPT/SVD works, Slotine-Li deficient; FPT/SVD forces mirror the "
             "disturbance (Figs. 7-10)",
-            f"RMS e1,e2: FPT {_fmt(_rms(fpt))}, SL {_fmt(_rms(sl))} rad; correlation of "
+            f"{_label(settle)} RMS e1,e2: FPT {_fmt(r_fpt)}, SL {_fmt(r_sl)} rad; correlation of "
             f"ΔQ_FPT with -disturbance per axle {_fmt(corr)}",
-            better and min(corr) > 0.9)
+            bool(np.all(r_fpt < r_sl)) and min(corr) > 0.9)
 
 
-def friction_degrades_slotine_li(runs):
+def friction_degrades_slotine_li(runs, settle=SETTLE):
     sl, fpt = runs["friction-slotine_li"], runs["friction-fpt_svd"]
-    ratio = _rms(sl) / _rms(fpt)
+    ratio = _rms(sl, settle) / _rms(fpt, settle)
     p_min = min(float(np.nanmin(sl.internals[f"p_hat_{k}"])) for k in (1, 2))
     p1 = float(sl.internals["p_hat_1"][-1])
     return ("friction: Slotine-Li degraded, FPT/SVD precise; p̂ takes unphysical (negative) "
             "values (Figs. 11-13)",
-            f"RMS ratio SL/FPT for e1,e2 {_fmt(ratio)}; p̂1 final {p1:.2f} kg (true 6); "
-            f"min(p̂1, p̂2) = {p_min:.2f} kg", bool(np.all(ratio >= 3) and p_min < 0))
+            f"{_label(settle)} RMS ratio SL/FPT for e1,e2 {_fmt(ratio)}; p̂1 final "
+            f"{p1:.2f} kg (true 6); min(p̂1, p̂2) = {p_min:.2f} kg",
+            bool(np.all(ratio >= 3) and p_min < 0))
 
 
-def friction_disturbance_accurate(runs):
+def friction_disturbance_accurate(runs, settle=SETTLE):
     sl, fpt = runs["friction_disturbance-slotine_li"], runs["friction_disturbance-fpt_svd"]
     ref = runs["imprecise-fpt_svd"]
+    r_fpt, r_ref, r_sl = _rms(fpt, settle), _rms(ref, settle), _rms(sl, settle)
     return ("friction + disturbance: FPT/SVD still accurate (Figs. 14-15)",
-            f"RMS e1,e2: FPT {_fmt(_rms(fpt))} (imprecise-only FPT {_fmt(_rms(ref))}), SL "
-            f"{_fmt(_rms(sl))} rad",
-            bool(np.all(_rms(fpt) < 2 * _rms(ref)) and np.all(_rms(fpt) < _rms(sl))))
+            f"{_label(settle)} RMS e1,e2: FPT {_fmt(r_fpt)} (imprecise-only FPT "
+            f"{_fmt(r_ref)}), SL {_fmt(r_sl)} rad",
+            bool(np.all(r_fpt < 2 * r_ref) and np.all(r_fpt < r_sl)))
+
+
+SMOOTH_SCENARIOS = ("disturbance", "friction_disturbance")  # Figs. 9 and 15
+
+
+def smooth_forces(runs, settle=SETTLE):
+    """Figs. 9, 15: forces 'exempt of rough fluctuations'. TV(Q) per axle over the settled
+    window relative to Slotine-Li's in the same scenario; holds at <= 3 for the default."""
+    parts, holds = [], True
+    for scenario in SMOOTH_SCENARIOS:
+        sl = _tv(runs[f"{scenario}-slotine_li"], settle)
+        ratio = _tv(runs[f"{scenario}-fpt_svd"], settle) / sl
+        holds = holds and bool(np.all(ratio <= 3.0))
+        text = f"{scenario}: TV(Q) FPT/SL {_fmt(ratio)}"
+        unbounded = runs.get(f"{scenario}-fpt_svd_unbounded")
+        if unbounded is not None:
+            text += f", with alpha_max:=0 {_fmt(_tv(unbounded, settle) / sl)}"
+        parts.append(text)
+    return ("FPT/SVD's forces are exempt of rough fluctuations (Figs. 9, 15)",
+            "; ".join(parts) + f" (per axle 1, 2; {_label(settle)})", holds)
 
 
 CLAIMS = (exact_adaptive_equals_fixed, imprecise_bias, disturbance_mirrored,
-          friction_degrades_slotine_li, friction_disturbance_accurate)
+          friction_degrades_slotine_li, friction_disturbance_accurate, smooth_forces)
 
 
-def evaluate(runs) -> list[tuple[str, str, bool | None]]:
+def evaluate(runs, settle: float = SETTLE) -> list[tuple]:
+    """Per claim: (statement, whole-run measured, holds, settled measured, holds); a claim
+    whose runs are missing says so, with None for holds."""
     out = []
     for claim in CLAIMS:
         try:
-            out.append(claim(runs))
+            _, whole, holds_whole = claim(runs, None)
+            statement, window, holds_window = claim(runs, settle)
+            out.append((statement, whole, holds_whole, window, holds_window))
         except KeyError as missing:
-            out.append((claim.__name__, f"not measured: run {missing} missing", None))
+            out.append((claim.__name__, f"not measured: run {missing} missing", None, "", None))
     return out
 
 
-def markdown(results) -> str:
-    lines = ["| the paper says | measured | holds |", "|---|---|---|"]
-    for statement, measured, holds in results:
-        mark = "–" if holds is None else ("yes" if holds else "**no**")
-        lines.append(f"| {statement} | {measured} | {mark} |")
+def _mark(holds) -> str:
+    return "–" if holds is None else ("yes" if holds else "**no**")
+
+
+def markdown(results, settle: float = SETTLE) -> str:
+    lines = [f"| the paper says | whole run | holds | settled (t ≥ {settle:g} s) | holds |",
+             "|---|---|---|---|---|"]
+    for statement, whole, holds_whole, window, holds_window in results:
+        lines.append(f"| {statement} | {whole} | {_mark(holds_whole)} | {window} | "
+                     f"{_mark(holds_window)} |")
     return "\n".join(lines)

@@ -18,14 +18,13 @@ UNITS = ("rad", "rad", "m")
 
 
 def _save(fig, path: Path) -> Path:
-    fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
 def phase(run, path: Path) -> Path:
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), layout="constrained")
     for k, ax in enumerate(axes):
         ax.plot(run.q_nominal[:, k], run.qd_nominal[:, k], "--", color="tab:red", lw=1,
                 label="nominal")
@@ -39,7 +38,7 @@ def phase(run, path: Path) -> Path:
 
 
 def errors(run, path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(10, 3.4))
+    fig, ax = plt.subplots(figsize=(10, 3.4), layout="constrained")
     for k in range(3):
         ax.plot(run.t, run.error[:, k], color=COLORS[k], lw=0.8,
                 label=f"{JOINT_NAMES[k]} [{UNITS[k]}]")
@@ -52,7 +51,7 @@ def errors(run, path: Path) -> Path:
 
 
 def forces(run, path: Path) -> Path:
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True, layout="constrained")
     for k, ax in enumerate(axes):
         ax.plot(run.t, run.effort[:, k], color=COLORS[k], lw=0.8, label="Q (controller)")
         if np.isfinite(run.friction[:, k]).any() and np.nanmax(np.abs(run.friction[:, k])) > 0:
@@ -71,7 +70,7 @@ def adaptation(run, path: Path) -> Path | None:
     if "p_hat_1" in run.internals:
         true = PlantParams()
         truth = (true.m1, true.m2, true.M + true.m1 + true.m2)
-        fig, axes = plt.subplots(1, 3, figsize=(12, 3.4))
+        fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), layout="constrained")
         for k, ax in enumerate(axes):
             ax.plot(run.t, run.internals[f"p_hat_{k + 1}"], color=COLORS[k], lw=0.8)
             ax.axhline(truth[k], color="tab:red", ls="--", lw=0.8, label=f"true {truth[k]:g}")
@@ -81,28 +80,43 @@ def adaptation(run, path: Path) -> Path | None:
             ax.legend(fontsize=8)
         fig.suptitle(f"{run.name}: Slotine-Li parameter tuning")
         return _save(fig, path)
-    if "alpha" in run.internals:
-        fig, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
-        axes[0].plot(run.t, run.internals["alpha"], lw=0.6)
-        axes[0].set_ylabel("α_n")
-        axes[1].plot(run.t, run.internals["lambda"], lw=0.6, color="tab:orange")
-        axes[1].set_ylabel("λ_n")
-        axes[1].set_xlabel("t [s]")
-        fig.suptitle(f"{run.name}: FPT/SVD α_n and regulating factor λ_n")
+    if "alpha" in run.internals:  # Fig. 15: Q, α_n and λ_n against time
+        fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, layout="constrained")
+        for k in range(3):
+            axes[0].plot(run.t, run.effort[:, k], color=COLORS[k], lw=0.6,
+                         label=f"Q{k + 1} [{'N' if k == 2 else 'N·m'}]")
+        axes[0].set_ylabel("Q")
+        axes[0].legend(fontsize=7, loc="upper right")
+        axes[1].plot(run.t, run.internals["alpha"], lw=0.6)
+        if "alpha_raw" in run.internals:
+            axes[1].plot(run.t, run.internals["alpha_raw"], lw=0.4, color="grey", alpha=0.6,
+                         label="estimate before the bound")
+            axes[1].legend(fontsize=7, loc="upper right")
+            axes[1].set_yscale("log")
+        axes[1].set_ylabel("α_n")
+        axes[2].plot(run.t, run.internals["lambda"], lw=0.6, color="tab:orange")
+        axes[2].set_ylabel("λ_n")
+        axes[2].set_xlabel("t [s]")
+        fig.suptitle(f"{run.name}: FPT/SVD forces, α_n and regulating factor λ_n (Fig. 15)")
         return _save(fig, path)
     return None
 
 
 def comparison(summaries: list[dict], path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(max(6, 0.6 * len(summaries) + 2), 3.8))
+    """RMS tracking error per run and joint: the whole run (left) and the settled window."""
+    fig, axes = plt.subplots(1, 2, figsize=(2 * max(6, 0.6 * len(summaries) + 2), 4.2),
+                             sharey=True, layout="constrained")
     x = np.arange(len(summaries))
-    for k, name in enumerate(JOINT_NAMES):
-        ax.bar(x + (k - 1) * 0.27, [s[f"e_rms.{name}"] for s in summaries], 0.27,
-               color=COLORS[k], label=name)
-    ax.set_xticks(x, [s["run"] for s in summaries], rotation=45, ha="right", fontsize=8)
-    ax.set_yscale("log")
-    ax.set_ylabel("RMS tracking error [rad | m]")
-    ax.legend(fontsize=8)
+    for ax, suffix, label in ((axes[0], "", "whole run"), (axes[1], "_settled", "settled")):
+        for k, name in enumerate(JOINT_NAMES):
+            ax.bar(x + (k - 1) * 0.27, [s.get(f"e_rms{suffix}.{name}", np.nan)
+                                         for s in summaries], 0.27, color=COLORS[k], label=name)
+        ax.set_xticks(x, [s["run"] for s in summaries], rotation=45, ha="right", fontsize=8)
+        ax.set_yscale("log")
+        start = summaries[0].get("settled_from_s") if suffix else None
+        ax.set_title(label + (f" (t ≥ {start:g} s)" if start is not None else ""))
+    axes[0].set_ylabel("RMS tracking error [rad | m]")
+    axes[0].legend(fontsize=8)
     return _save(fig, path)
 
 

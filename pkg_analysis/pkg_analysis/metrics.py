@@ -3,12 +3,18 @@
 tracking error e = q - q^N: RMS, max |e|, mean (bias), IAE = ∫|e|, ISE = ∫e², ITAE = ∫t|e|;
 control effort Q: RMS and total variation Σ|Q_{n+1} - Q_n| (chattering);
 adapted parameters p̂: range and the time spent below zero; friction work ∫ F q̇ dt.
+
+Each tracking and effort figure is given twice: over the whole run, and over the settled
+window t >= settle (default 5 s, DESIGN: figures of merit), which leaves out the start
+transient of q̇(0) = 0. A run no longer than ``settle`` has its last half as settled window.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pkg_common.names import JOINT_NAMES
+
+SETTLE = 5.0  # [s] start of the settled window
 
 
 def _integral(y: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -19,6 +25,9 @@ def tracking(t: np.ndarray, error: np.ndarray) -> dict:
     """Per-joint metrics of the tracking error ``error`` (N, k) at times ``t`` (N,)."""
     ok = np.all(np.isfinite(error), axis=1)
     t, e = t[ok], error[ok]
+    if len(t) == 0:
+        nan = np.full(error.shape[1], np.nan)
+        return {k: nan for k in ("rms", "max_abs", "mean", "iae", "ise", "itae")}
     a = np.abs(e)
     return {"rms": np.sqrt(np.mean(e**2, axis=0)), "max_abs": a.max(axis=0),
             "mean": e.mean(axis=0), "iae": _integral(a, t), "ise": _integral(e**2, t),
@@ -28,6 +37,9 @@ def tracking(t: np.ndarray, error: np.ndarray) -> dict:
 def effort(values: np.ndarray) -> dict:
     ok = np.all(np.isfinite(values), axis=1)
     v = values[ok]
+    if len(v) == 0:
+        nan = np.full(values.shape[1], np.nan)
+        return {"rms": nan, "total_variation": nan}
     return {"rms": np.sqrt(np.mean(v**2, axis=0)),
             "total_variation": np.abs(np.diff(v, axis=0)).sum(axis=0)}
 
@@ -49,16 +61,27 @@ def friction_work(t: np.ndarray, force: np.ndarray, velocity: np.ndarray) -> np.
     return _integral(force[ok] * velocity[ok], t[ok])
 
 
-def summarize(run) -> dict:
-    """Everything above for a :class:`pkg_analysis.run_data.RunData`, as a flat dict."""
+def settled_start(t: np.ndarray, settle: float = SETTLE) -> float:
+    """Where the settled window starts [s]: ``settle``, or half the run when it is shorter."""
+    if len(t) == 0:
+        return settle
+    return settle if t[-1] > settle else float(t[0] + (t[-1] - t[0]) / 2)
+
+
+def summarize(run, settle: float = SETTLE) -> dict:
+    """Everything above for a :class:`pkg_analysis.run_data.RunData`, as a flat dict; the
+    settled-window figures carry the suffix ``_settled``."""
+    start = settled_start(run.t, settle)
     out = {"run": run.name, "law": run.law, "duration_s": float(run.t[-1] - run.t[0])
-           if len(run.t) > 1 else 0.0, "truncated": run.truncated}
-    for key, value in tracking(run.t, run.error).items():
-        for name, v in zip(JOINT_NAMES, value):
-            out[f"e_{key}.{name}"] = float(v)
-    for key, value in effort(run.effort).items():
-        for name, v in zip(JOINT_NAMES, value):
-            out[f"Q_{key}.{name}"] = float(v)
+           if len(run.t) > 1 else 0.0, "truncated": run.truncated, "settled_from_s": start}
+    window = run.t >= start
+    for suffix, mask in (("", slice(None)), ("_settled", window)):
+        for key, value in tracking(run.t[mask], run.error[mask]).items():
+            for name, v in zip(JOINT_NAMES, value):
+                out[f"e_{key}{suffix}.{name}"] = float(v)
+        for key, value in effort(run.effort[mask]).items():
+            for name, v in zip(JOINT_NAMES, value):
+                out[f"Q_{key}{suffix}.{name}"] = float(v)
     for name, v in zip(JOINT_NAMES, friction_work(run.t, run.friction, run.qd)):
         out[f"friction_work.{name}"] = float(v)
     for k in (1, 2, 3):

@@ -7,16 +7,20 @@ from pathlib import Path
 
 from pkg_plant.params import PlantParams
 
-COLUMNS = [  # (header, key, format)
+COLUMNS = [  # (header, key, format); "settled" = t >= the settled window's start
     ("law", "law", "{}"),
     ("RMS e1 [rad]", "e_rms.pendulum_1", "{:.3e}"), ("RMS e2 [rad]", "e_rms.pendulum_2", "{:.3e}"),
     ("RMS e3 [m]", "e_rms.cart", "{:.3e}"),
+    ("settled RMS e1", "e_rms_settled.pendulum_1", "{:.3e}"),
+    ("settled RMS e2", "e_rms_settled.pendulum_2", "{:.3e}"),
     ("mean e1", "e_mean.pendulum_1", "{:+.2e}"), ("mean e2", "e_mean.pendulum_2", "{:+.2e}"),
     ("max abs e1", "e_max_abs.pendulum_1", "{:.3e}"), ("max abs e2", "e_max_abs.pendulum_2",
                                                      "{:.3e}"),
     ("ITAE e1", "e_itae.pendulum_1", "{:.3e}"),
     ("TV Q1", "Q_total_variation.pendulum_1", "{:.3g}"),
     ("TV Q2", "Q_total_variation.pendulum_2", "{:.3g}"),
+    ("settled TV Q1", "Q_total_variation_settled.pendulum_1", "{:.3g}"),
+    ("settled TV Q2", "Q_total_variation_settled.pendulum_2", "{:.3g}"),
     ("p̂1 final", "p_hat_1.final", "{:.2f}"), ("p̂1 min", "p_hat_1.min", "{:.2f}"),
     ("p̂2 final", "p_hat_2.final", "{:.2f}"), ("p̂2 min", "p_hat_2.min", "{:.2f}"),
     ("t(p̂<0) [s]", "p_hat_neg_time", "{:.2f}"),
@@ -50,11 +54,15 @@ def truth_line() -> str:
 
 
 def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
-                 extra: str = "") -> Path:
+                 extra: str = "", settle: float = 5.0) -> Path:
     """figures: run name -> list of PNG paths (relative links are written)."""
+    starts = sorted({s.get("settled_from_s", settle) for s in summaries})
+    window = ", ".join(f"{x:g}" for x in starts)
     lines = [f"# {title}", "", truth_line(), "", extra, "", "## Metrics", "", table(summaries),
-             "", "e = q - qN; TV = total variation of the command (chattering); "
-             "t(p̂<0) = time a mass estimate spends below zero.", ""]
+             "", "e = q - qN; TV = total variation Σ|Q_{n+1} - Q_n| of the command "
+             "(chattering); t(p̂<0) = time a mass estimate spends below zero. Columns without "
+             f"'settled' cover the whole run; 'settled' ones cover t ≥ {window} s (the start "
+             "transient left out; a run shorter than the window has its last half).", ""]
     if "comparison" in figures:
         lines += [f"![RMS tracking error per run]({figures['comparison'].name})", ""]
     for s in summaries:

@@ -24,6 +24,7 @@ class RunData:
     internals: dict = field(default_factory=dict)  # name -> (N,)
     law: str = ""
     truncated: bool = False
+    nominal_source: str = "/controller/reference"  # where q^N comes from
 
     @property
     def error(self) -> np.ndarray:
@@ -46,6 +47,17 @@ def _aligned(base_stamps: np.ndarray, series, field_name: str, names, fill=np.na
     return out
 
 
+def design_nominal(t: np.ndarray):
+    """q^N and q̇^N of DESIGN's nominal trajectory (the controller's default) at times t."""
+    from pkg_controllers.trajectory import NominalTrajectory
+
+    trajectory = NominalTrajectory()
+    samples = [trajectory.sample(float(x)) for x in t]
+    q = np.array([s[0] for s in samples], dtype=float).reshape(len(t), 3)
+    qd = np.array([s[1] for s in samples], dtype=float).reshape(len(t), 3)
+    return q, qd
+
+
 def run_data(bag: Bag, name: str | None = None) -> RunData:
     states = bag["/joint_states"]
     stamps, first = np.unique(states.stamp, return_index=True)  # the plant may re-send one
@@ -61,10 +73,16 @@ def run_data(bag: Bag, name: str | None = None) -> RunData:
         table = _aligned(stamps, internals_series, "position", values)
         internals = {n: table[:, k] for k, n in enumerate(values)}
         law = "+".join(n[4:] for n in laws)
+    source = "/controller/reference"
+    if reference is None or len(reference) == 0:
+        q_nominal, qd_nominal = design_nominal(stamps / 1e9)
+        source = "DESIGN's nominal trajectory (no /controller/reference recorded)"
+    else:
+        q_nominal = _aligned(stamps, reference, "position", JOINT_NAMES)
+        qd_nominal = _aligned(stamps, reference, "velocity", JOINT_NAMES)
     return RunData(
         name=name or bag.path.name, t=stamps / 1e9, q=q, qd=qd,
-        q_nominal=_aligned(stamps, reference, "position", JOINT_NAMES),
-        qd_nominal=_aligned(stamps, reference, "velocity", JOINT_NAMES),
+        q_nominal=q_nominal, qd_nominal=qd_nominal, nominal_source=source,
         effort=_aligned(stamps, commands, "effort", JOINT_NAMES),
         friction=_aligned(stamps, get("/plant/friction"), "effort", JOINT_NAMES),
         bristle_state=_aligned(stamps, get("/plant/friction"), "position", JOINT_NAMES),

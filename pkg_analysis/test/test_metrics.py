@@ -45,3 +45,26 @@ def test_friction_work_of_viscous_friction():
     t = np.linspace(0, 3.0, 301)
     v = np.full((301, 1), 2.0)
     assert metrics.friction_work(t, 1.5 * v, v)[0] == pytest.approx(1.5 * 4 * 3.0)
+
+
+def test_settled_window_figures_by_hand():
+    """Error 1.0 before t = 5 s and 0.1 after; commands that step once before and once after:
+    the settled figures see only t >= 5 s."""
+    from types import SimpleNamespace
+
+    t = np.arange(0, 10000) * 1e-3
+    error = np.where(t[:, None] < 5.0, 1.0, 0.1) * np.ones((1, 3))
+    effort = np.zeros((len(t), 3))
+    effort[t >= 2.0] = 4.0  # a jump of 4 inside the transient
+    effort[t >= 7.0] = 5.0  # a jump of 1 in the settled window
+    run = SimpleNamespace(name="r", law="x", t=t, error=error, effort=effort, truncated=False,
+                          friction=np.full((len(t), 3), np.nan), qd=np.zeros((len(t), 3)),
+                          internals={})
+    s = metrics.summarize(run)
+    assert s["settled_from_s"] == 5.0
+    assert s["e_rms_settled.pendulum_1"] == pytest.approx(0.1)
+    assert s["e_rms.pendulum_1"] == pytest.approx(np.sqrt((0.5 * 1.0 + 0.5 * 0.01)))
+    assert s["Q_total_variation_settled.cart"] == 1.0
+    assert s["Q_total_variation.cart"] == 5.0
+    short = metrics.summarize(SimpleNamespace(**{**run.__dict__, "t": t / 5}))
+    assert short["settled_from_s"] == pytest.approx(t[-1] / 10)  # a 2 s run: its last half

@@ -1,11 +1,16 @@
 """Reproduce the paper: every scenario with every law through the ROS graph, then one report.
 
     python -m pkg_bringup.study [--out DIR] [--duration S] [--sync lockstep|realtime]
-                             [--scenarios a,b] [--laws a,b]
+                                [--scenarios a,b] [--laws a,b] [--settle S] [--processes]
+                                [--force]
 
 One bag folder per run, ``DIR/<scenario>-<law>/``, a progress line per run, and
 ``DIR/report.md`` with the figures, the metrics table and the paper's claims with the measured
-numbers and whether they hold.
+numbers and whether they hold, over the whole run and over the settled window. The law
+``fpt_svd_unbounded`` is FPT/SVD with ``fpt_svd.alpha_max:=0`` (the literal α estimate), so that
+the report shows what the bound changes. Lockstep runs are composed in one process by default
+(the same nodes, parameters and bag, bit-identical states); ``--processes`` runs one process per
+node, as realtime runs always do.
 """
 
 from __future__ import annotations
@@ -17,15 +22,27 @@ import time
 from pathlib import Path
 
 from pkg_analysis.analyze import analyse
-from pkg_controllers.laws import LAWS
+from pkg_analysis.metrics import SETTLE
 
 from pkg_analysis import claims
 
-from .checks import ExperimentError, scenarios
+from .checks import ExperimentError, law_names, scenarios
 from .experiment import run_experiment
 
 PAPER = ("Tar, Rudas, Hermann, Bitó, Tenreiro Machado: On the Robustness of the Slotine-Li and "
          "the FPT/SVD-based Adaptive Controllers (seeds/000_a6fb36e8979d16ab.txt)")
+VARIANTS = {"fpt_svd_unbounded": ("fpt_svd", {"controller": {"fpt_svd.alpha_max": "0.0"}})}
+DEFAULT_LAWS = ("slotine_li", "slotine_li_fixed", "fpt_svd", "fpt_svd_unbounded")
+
+
+def resolve_law(name: str) -> tuple[str, dict]:
+    """A law of the study -> (the controller's law, parameter overrides)."""
+    if name in VARIANTS:
+        return VARIANTS[name]
+    if name not in law_names():
+        raise ExperimentError("study", f"unknown law '{name}'; one of "
+                              + ", ".join([*law_names(), *VARIANTS]))
+    return name, {}
 
 
 def main(argv=None) -> int:
@@ -33,16 +50,33 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("runs/paper"))
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))
-    parser.add_argument("--scenarios", default=",".join(scenarios()))
-    parser.add_argument("--laws", default=",".join(LAWS))
+    parser.add_argument("--scenarios", default=None, help="default: all of config/")
+    parser.add_argument("--laws", default=",".join(DEFAULT_LAWS))
+    parser.add_argument("--settle", type=float, default=SETTLE,
+                        help="start of the settled window [s] (default 5)")
+    parser.add_argument("--processes", action="store_true",
+                        help="one process per node (realtime runs always are)")
     parser.add_argument("--force", action="store_true", help="replace DIR's earlier runs")
     args = parser.parse_args(argv)
-    plan = [(s, law) for s in args.scenarios.split(",") for law in args.laws.split(",")]
-    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        names = args.scenarios.split(",") if args.scenarios else scenarios()
+        unknown = [s for s in names if s not in scenarios()]
+        if unknown:
+            raise ExperimentError("study", f"unknown scenario {unknown[0]!r}; one of "
+                                  + ", ".join(scenarios()))
+        laws = {name: resolve_law(name) for name in args.laws.split(",")}
+        if not args.duration > 0 or not args.settle >= 0:
+            raise ExperimentError("study", "--duration must be > 0 and --settle >= 0")
+        args.out.mkdir(parents=True, exist_ok=True)
+    except (ExperimentError, OSError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    compose = args.sync == "lockstep" and not args.processes
+    plan = [(s, name) for s in names for name in laws]
     done, failed = [], []
     started = time.monotonic()
-    for i, (scenario, law) in enumerate(plan, 1):
-        out = args.out / f"{scenario}-{law}"
+    for i, (scenario, name) in enumerate(plan, 1):
+        out = args.out / f"{scenario}-{name}"
         if out.exists() and args.force:
             shutil.rmtree(out)
         if (out / "metadata.yaml").exists():
@@ -50,9 +84,10 @@ def main(argv=None) -> int:
                   flush=True)
             done.append(out)
             continue
+        law, extra = laws[name]
         try:
-            result = run_experiment(scenario, law, args.sync, args.duration, out,
-                                    log=lambda m: None)
+            result = run_experiment(scenario, law, args.sync, args.duration, out, extra=extra,
+                                    log=lambda m: None, compose=compose)
         except ExperimentError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
@@ -62,17 +97,21 @@ def main(argv=None) -> int:
         (done if result.code == 0 else failed).append(out)
     print(f"analysing {len(done)} runs ...", flush=True)
     summaries, report_path, runs = analyse(done, args.out, title="Reproduction of the paper",
-                                           log=lambda m: None)
-    results = claims.evaluate(runs)
+                                           log=lambda m: None, settle=args.settle)
+    results = claims.evaluate(runs, args.settle)
     text = report_path.read_text()
+    how = "composed in one process" if compose else "one process per node"
     header = (f"Source: {PAPER}.\n\nEach run: {args.duration} s, sync={args.sync}, dt = 1 ms, "
-              "through the ROS 2 graph (plant, controller, disturbance, recorder processes).\n\n"
-              "## The paper's claims\n\n" + claims.markdown(results) + "\n")
+              f"through the ROS 2 graph (plant, controller, disturbance, recorder; {how}).\n\n"
+              "## The paper's claims\n\nEach claim is measured over the whole run (what the "
+              f"paper's figures show) and over the settled window t ≥ {args.settle:g} s "
+              "(without the start transient from q̇(0) = 0 that every law goes through).\n\n"
+              + claims.markdown(results, args.settle) + "\n")
     if failed:
         header += "\nRuns that failed: " + ", ".join(p.name for p in failed) + "\n"
     report_path.write_text(text.replace("## Metrics", header + "\n## Metrics", 1))
-    print(claims.markdown(results))
-    print(f"report: {report_path}")
+    print(claims.markdown(results, args.settle))
+    print(f"report: {report_path}; {len(plan)} runs in {time.monotonic() - started:.0f} s")
     return 1 if failed else 0
 
 

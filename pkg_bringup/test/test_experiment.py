@@ -105,7 +105,8 @@ def test_sigint_mid_run_stops_everything_and_keeps_the_bag(tmp_path):
 
 
 def test_claims_that_hold_at_short_duration(tmp_path):
-    """At 3 s, Fig. 2's and Figs. 4-6's claims already hold (see README for the others)."""
+    """At 3 s, Fig. 2's and Figs. 4-6's claims already hold over the whole run (see README
+    for the others), through the composed graph that reproduce_paper.sh uses."""
     proc = subprocess.run([sys.executable, "-m", "pkg_bringup.study", "--out", str(tmp_path),
                            "--duration", "3", "--scenarios", "exact,imprecise"],
                           capture_output=True, text=True, timeout=900, env=private_env())
@@ -114,5 +115,6 @@ def test_claims_that_hold_at_short_duration(tmp_path):
     report = (tmp_path / "report.md").read_text()
     rows = [line for line in report.splitlines() if line.startswith("| exact:")
             or line.startswith("| imprecise:")]
-    assert len(rows) == 2 and all(row.endswith("| yes |") for row in rows), rows
+    whole_run_holds = [row.split("|")[3].strip() for row in rows]
+    assert len(rows) == 2 and whole_run_holds == ["yes", "yes"], rows
     assert "not measured" in report  # the scenarios that were not run say so

@@ -185,6 +185,7 @@ def test_slotine_li_error_equation_4(variant):
     """Eq (4): with the law (3) acting on the plant (2), H Ṡ + C S + K_D S = Y p̃, p̃ = p̂ - p.
     Ṡ = q̈ - v̇ with q̈ from the plant's own forward dynamics under the law's Q."""
     from pkg_controllers.slotine_li import SlotineLi, SlotineLiConfig
+
     from pkg_plant import model
 
     rng = np.random.default_rng(4)

@@ -1,0 +1,149 @@
+"""The limit of the graph's message pattern: the same seven topics and the same lockstep
+handshake, with pre-serialized bytes and raw subscriptions, and no work at all.
+
+    python -m benchmarks.bare_graph ROLE [ROLE ...] [--steps N]
+
+ROLE is plant, controller, disturbance or recorder; several roles run composed in one process
+on one executor (as ``run_experiment.sh --compose`` runs the graph). The plant prints
+``steps/s N`` at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from pkg_common.messages import graph_qos
+from pkg_common.names import (
+    CLOCK,
+    DISTURBANCE,
+    FRICTION,
+    INTERNALS,
+    JOINT_COMMANDS,
+    JOINT_NAMES,
+    JOINT_STATES,
+    REFERENCE,
+)
+from pkg_common.runner import run_nodes
+from pkg_common.wire import JointStateWire, encode_clock
+from rclpy.node import Node
+from rclpy.task import Future
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+FULL = JointStateWire(JOINT_NAMES, 3, 3, 3).encode(0, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3)
+EFFORT = JointStateWire(JOINT_NAMES, 0, 0, 3).encode(0, (), (), (0.0,) * 3)
+INTERNAL_VALUES = JointStateWire(("law_x", "a", "b", "c", "d", "e", "f", "g", "h", "i"), 10, 0,
+                                 0).encode(0, (0.0,) * 10)
+
+
+class BarePlant(Node):
+    NODE_NAME = "plant"
+
+    def __init__(self, steps: int, peers: int, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.steps, self.peers, self.step, self.pending = steps, peers, 0, 0
+        self.done, self.started = Future(), None
+        out = graph_qos(transient_local=True)
+        self.pub_state = self.create_publisher(JointState, JOINT_STATES, out)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, out)
+        self.pub_friction = self.create_publisher(JointState, FRICTION, out)
+        self.need = 2 if peers >= 3 else 1  # command, and disturbance when it runs
+        self.create_subscription(JointState, JOINT_COMMANDS, self.on_input, graph_qos(),
+                                 raw=True)
+        self.create_subscription(JointState, DISTURBANCE, self.on_input, graph_qos(), raw=True)
+        self.create_timer(0.05, self.on_timer)
+
+    def on_timer(self):
+        if self.started is None and self.pub_state.get_subscription_count() >= self.peers:
+            self.started = time.perf_counter()
+            self.publish()
+
+    def publish(self):
+        self.pub_state.publish(FULL)
+        self.pub_clock.publish(encode_clock(self.step))
+
+    def on_input(self, data):
+        if self.started is None:
+            return
+        self.pending += 1
+        if self.pending < self.need:
+            return
+        self.pending = 0
+        self.step += 1
+        if self.step >= self.steps:
+            rate = self.steps / (time.perf_counter() - self.started)
+            print(f"steps/s {rate:.0f}", flush=True)
+            self.done.set_result(0)
+            return
+        self.publish()
+        self.pub_friction.publish(FULL)
+
+
+class BareController(Node):
+    NODE_NAME = "controller"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        out = graph_qos(transient_local=True)
+        self.pubs = [self.create_publisher(JointState, t, out)
+                     for t in (JOINT_COMMANDS, REFERENCE, INTERNALS)]
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, graph_qos(), raw=True)
+
+    def on_state(self, data):
+        command, reference, internals = self.pubs
+        command.publish(EFFORT)
+        reference.publish(FULL)
+        internals.publish(INTERNAL_VALUES)
+
+
+class BareDisturbance(Node):
+    NODE_NAME = "disturbance"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.pub = self.create_publisher(JointState, DISTURBANCE, graph_qos(transient_local=True))
+        self.create_subscription(JointState, JOINT_STATES, lambda d: self.pub.publish(EFFORT),
+                                 graph_qos(), raw=True)
+
+
+class BareRecorder(Node):
+    NODE_NAME = "recorder"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.count = 0
+        for topic in (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE, REFERENCE,
+                      INTERNALS):
+            self.create_subscription(JointState, topic, self.on_message,
+                                     graph_qos(10000, transient_local=True), raw=True)
+        self.create_subscription(Clock, CLOCK, self.on_message,
+                                 graph_qos(10000, transient_local=True), raw=True)
+
+    def on_message(self, data):
+        self.count += 1
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("roles", nargs="+", choices=("plant", "controller", "disturbance",
+                                                      "recorder"))
+    parser.add_argument("--steps", type=int, default=5000)
+    parser.add_argument("--peers", type=int, default=3, help="subscribers the plant waits for")
+    args = parser.parse_args(argv)
+    classes = {"controller": BareController, "disturbance": BareDisturbance,
+               "recorder": BareRecorder}
+    factories = []
+    for role in args.roles:
+        if role == "plant":
+            def plant(context, steps=args.steps, peers=args.peers):
+                return BarePlant(steps, peers, context=context)
+            plant.NODE_NAME = "plant"
+            factories.append(plant)
+        else:
+            factories.append(classes[role])
+    return run_nodes(factories, args=[])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
