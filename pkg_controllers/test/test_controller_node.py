@@ -61,7 +61,7 @@ def test_lockstep_graph_equals_the_in_process_loop_bit_for_bit(ros_context, law)
 
 
 def test_switching_law_on_a_running_node_keeps_every_state_answered(ros_context):
-    plant = PlantNode(context=ros_context, parameter_overrides=params(duration=1.0,
+    plant = PlantNode(context=ros_context, parameter_overrides=params(duration=3.0,
                                                                       min_subscribers=2))
     controller = ControllerNode(context=ros_context, parameter_overrides=params(**ROUGH))
     tap = Tap(ros_context)
@@ -71,9 +71,11 @@ def test_switching_law_on_a_running_node_keeps_every_state_answered(ros_context)
         assert result.successful
         refused = controller.set_parameters(params(law="pid"))[0]
         assert not refused.successful and "slotine_li_fixed" in refused.reason
+        # the switch was asked for while the run still had states to come (a race otherwise)
+        assert not plant.done.done(), "the run ended before the switch could be tested"
         wait_until(plant.done.done, 60, "the plant to finish")
-        wait_until(lambda: len(tap.commands) >= 1000, 5, "all commands")
-    assert plant.done.result() == 0 and len(tap.states) == 1000
+        wait_until(lambda: len(tap.commands) >= 3000, 5, "all commands")
+    assert plant.done.result() == 0 and len(tap.states) == 3000
     laws = [m.name[0] for m in tap.internals]
     assert laws[0] == "law_slotine_li" and laws[-1] == "law_fpt_svd"
     errors = np.array([m.position for m in tap.states]) - [0.6, -0.4, 0.0]

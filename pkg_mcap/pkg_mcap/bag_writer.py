@@ -35,6 +35,27 @@ def qos_dict(reliable: bool = True, transient_local: bool = False, depth: int = 
             "avoid_ros_namespace_conventions": False}
 
 
+def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None) -> dict:
+    """metadata.yaml (rosbag2 version 9) of one MCAP file; ``topics``: (name, type, offered
+    QoS profiles, type hash, message count) each."""
+    duration = (end_ns - start_ns) if end_ns is not None else 0
+    count = sum(t[4] for t in topics)
+    entries = [{"topic_metadata": {"name": name, "type": kind, "serialization_format": "cdr",
+                                   "offered_qos_profiles": qos,
+                                   "type_description_hash": hash_text},
+                "message_count": n} for name, kind, qos, hash_text, n in topics]
+    return {"rosbag2_bagfile_information": {
+        "version": 9, "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start_ns},
+        "message_count": count, "topics_with_message_count": entries,
+        "compression_format": "", "compression_mode": "",
+        "relative_file_paths": [file_name],
+        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": start_ns},
+                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "custom_data": {}, "ros_distro": ROS_DISTRO}}
+
+
 @dataclass
 class _Topic:
     name: str
@@ -135,25 +156,9 @@ class BagWriter:
         self.writer.flush()
 
     def metadata(self) -> dict:
-        start = self.start_ns or 0
-        duration = (self.end_ns - start) if self.end_ns is not None else 0
-        count = sum(t.count for t in self.topics.values())
-        topics = [{"topic_metadata": {"name": t.name, "type": t.type,
-                                      "serialization_format": "cdr",
-                                      "offered_qos_profiles": t.offered_qos,
-                                      "type_description_hash": type_hash(t.type)},
-                   "message_count": t.count} for t in self.topics.values()]
-        return {"rosbag2_bagfile_information": {
-            "version": 9, "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": count, "topics_with_message_count": topics,
-            "compression_format": "", "compression_mode": "",
-            "relative_file_paths": [self.file_name],
-            "files": [{"path": self.file_name,
-                       "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": count}],
-            "custom_data": {}, "ros_distro": ROS_DISTRO}}
+        topics = [(t.name, t.type, t.offered_qos, type_hash(t.type), t.count)
+                  for t in self.topics.values()]
+        return metadata_document(self.file_name, topics, self.start_ns or 0, self.end_ns)
 
     def _write_metadata(self) -> None:
         tmp = self.folder / "metadata.yaml.tmp"

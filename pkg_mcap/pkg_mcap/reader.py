@@ -115,7 +115,7 @@ def _chunk_data(chunk: Chunk) -> bytes:
 
 def _chunk_records(chunk: Chunk):
     """The records of a chunk: Schema and Channel objects, and messages as (channel_id,
-    log_time, data) tuples.
+    log_time, data, publish_time, sequence) tuples.
 
     mcap's StreamReader parses each message field by field: 1.9 s of the 5.6 s that the
     analysis of a 20 s run took (cProfile); this loop takes about 0.2 s for the same chunks."""
@@ -127,21 +127,23 @@ def _chunk_records(chunk: Chunk):
         if pos + length > end:
             raise ValueError("a record runs past the end of its chunk")
         if opcode == 0x05:
-            channel_id, _seq, log_time, _publish = _MESSAGE.unpack_from(data, pos)
-            yield channel_id, log_time, data[pos + 22:pos + length]
+            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, pos)
+            yield channel_id, log_time, data[pos + 22:pos + length], publish_time, sequence
         elif opcode in (0x03, 0x04):
             record_stream = ReadDataStream(BytesIO(data[pos:pos + length]))
             yield (Schema.read(record_stream) if opcode == 0x03 else Channel.read(record_stream))
         pos += length
 
 
-def _records(stream):
-    """Every record of an MCAP stream, chunks opened; messages as (channel, log_time, data)."""
+def records(stream):
+    """Every record of an MCAP stream, chunks opened; messages as (channel_id, log_time, data,
+    publish_time, sequence) tuples, other records as mcap's record objects."""
     for record in StreamReader(stream, skip_magic=False, emit_chunks=True).records:
         if isinstance(record, Chunk):
             yield from _chunk_records(record)
         elif isinstance(record, Message):
-            yield record.channel_id, record.log_time, record.data
+            yield (record.channel_id, record.log_time, record.data, record.publish_time,
+                   record.sequence)
         else:
             yield record
 
@@ -238,7 +240,7 @@ def read_bag(path, topics=None) -> Bag:
         truncated, problem, footer = False, "", False
         wanted = set(topics) if topics else None
         try:
-            for record in _records(stream):
+            for record in records(stream):
                 if type(record) is tuple:
                     collector = collectors.get(record[0])
                     if collector is not None:
@@ -285,7 +287,7 @@ def read_raw(path, topics=None) -> tuple[list[RawMessage], bool]:
             raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
         stream.seek(0)
         try:
-            for record in _records(stream):
+            for record in records(stream):
                 if type(record) is tuple:
                     if record[0] in channels:
                         topic, type_name, transient = channels[record[0]]

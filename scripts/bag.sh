@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Bag tools: info (like ros2 bag info), reindex (like ros2 bag reindex, for a killed
+# recording), export --csv DIR [--topics ...] (one CSV per topic).
+# Usage: scripts/bag.sh info BAG | reindex BAG | export BAG --csv DIR [--topics T ...]
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+source "$ROOT/scripts/setup_env.sh"
+exec python -m pkg_mcap.bag_tools "$@"
