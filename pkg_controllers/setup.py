@@ -18,5 +18,16 @@ setup(
         "console_scripts": [
             "controller_node = pkg_controllers.controller_node:main",
         ],
+        # the built-in laws, registered as any other package registers one (README)
+        "pkg_controllers.laws": [
+            "slotine_li = pkg_controllers.slotine_li:AdaptiveSlotineLi",
+            "slotine_li_fixed = pkg_controllers.slotine_li:FixedSlotineLi",
+            "fpt_svd = pkg_controllers.fpt_svd:FptSvdLaw",
+            "rfpt = pkg_controllers.rfpt:Rfpt",
+            "slotine_li_sigma = pkg_controllers.robust_slotine_li:SigmaModification",
+            "slotine_li_emod = pkg_controllers.robust_slotine_li:EModification",
+            "slotine_li_deadzone = pkg_controllers.robust_slotine_li:DeadZone",
+            "slotine_li_projection = pkg_controllers.robust_slotine_li:Projection",
+        ],
     },
 )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+from pkg_common.names import JOINT_NAMES as JOINTS
 from pkg_plant.params import PlantParams
 
 COLUMNS = [  # (header, key, format); "settled" = t >= the settled window's start
@@ -72,3 +74,34 @@ def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
     path = folder / "report.md"
     path.write_text("\n".join(lines))
     return path
+
+
+def physical(run) -> bool | None:
+    """Whether every mass estimate stays > 0 over the whole run: m1 = p̂1, m2 = p̂2,
+    M = p̂3 - p̂1 - p̂2; None for a law without p̂."""
+    if "p_hat_1" not in run.internals:
+        return None
+    p1, p2, p3 = (run.internals[f"p_hat_{k}"] for k in (1, 2, 3))
+    masses = np.stack([p1, p2, p3 - p1 - p2])
+    return bool(np.all(masses[np.isfinite(masses)] > 0))
+
+
+def what_fixes_what(summaries: list[dict], runs: dict) -> str:
+    """Per law and scenario: settled RMS e1, e2, settled TV(Q1, Q2), p̂ physical."""
+    by_name = {s["run"]: s for s in summaries}
+    cells = {}
+    for name, run in runs.items():
+        scenario, _, law = name.partition("-")
+        s = by_name.get(name, {})
+        rms = ", ".join(_cell(s, f"e_rms_settled.{j}", "{:.2e}") for j in JOINTS[:2])
+        tv = ", ".join(_cell(s, f"Q_total_variation_settled.{j}", "{:.3g}")
+                       for j in JOINTS[:2])
+        ok = physical(run)
+        mark = "–" if ok is None else ("yes" if ok else "**no**")
+        cells.setdefault(law, {})[scenario] = f"{rms} / {tv} / {mark}"
+    scenarios = sorted({name.partition("-")[0] for name in runs})
+    lines = ["| law | " + " | ".join(scenarios) + " |", "|---" * (len(scenarios) + 1) + "|"]
+    for law in sorted(cells):
+        lines.append(f"| {law} | " + " | ".join(cells[law].get(s, "–") for s in scenarios)
+                     + " |")
+    return "\n".join(lines)

@@ -45,9 +45,9 @@ def scenario_file(name: str) -> Path:
 
 
 def law_names() -> tuple:
-    from pkg_controllers.laws import LAWS
+    from pkg_controllers.laws import law_names as registered
 
-    return LAWS
+    return registered()
 
 
 def parse_overrides(items) -> dict:

@@ -24,7 +24,7 @@ from pathlib import Path
 from pkg_analysis.analyze import analyse
 from pkg_analysis.metrics import SETTLE
 
-from pkg_analysis import claims
+from pkg_analysis import claims, report
 
 from .checks import ExperimentError, law_names, scenarios
 from .experiment import run_experiment
@@ -51,7 +51,9 @@ def main(argv=None) -> int:
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))
     parser.add_argument("--scenarios", default=None, help="default: all of config/")
-    parser.add_argument("--laws", default=",".join(DEFAULT_LAWS))
+    parser.add_argument("--laws", default=",".join(DEFAULT_LAWS),
+                        help="default: the paper's three and fpt_svd_unbounded")
+    parser.add_argument("--all-laws", action="store_true", help="every registered law")
     parser.add_argument("--settle", type=float, default=SETTLE,
                         help="start of the settled window [s] (default 5)")
     parser.add_argument("--processes", action="store_true",
@@ -64,7 +66,8 @@ def main(argv=None) -> int:
         if unknown:
             raise ExperimentError("study", f"unknown scenario {unknown[0]!r}; one of "
                                   + ", ".join(scenarios()))
-        laws = {name: resolve_law(name) for name in args.laws.split(",")}
+        chosen = [*law_names(), *VARIANTS] if args.all_laws else args.laws.split(",")
+        laws = {name: resolve_law(name) for name in chosen}
         if not args.duration > 0 or not args.settle >= 0:
             raise ExperimentError("study", "--duration must be > 0 and --settle >= 0")
         args.out.mkdir(parents=True, exist_ok=True)
@@ -107,6 +110,10 @@ def main(argv=None) -> int:
               f"paper's figures show) and over the settled window t ≥ {args.settle:g} s "
               "(without the start transient from q̇(0) = 0 that every law goes through).\n\n"
               + claims.markdown(results, args.settle) + "\n")
+    header += ("\n## What fixes what\n\nPer law and scenario: settled RMS of e1, e2 [rad] / "
+               "settled TV of Q1, Q2 / whether p̂ stays physical (every mass estimate > 0 over "
+               "the whole run; – for a law without p̂).\n\n"
+               + report.what_fixes_what(summaries, runs) + "\n")
     if failed:
         header += "\nRuns that failed: " + ", ".join(p.name for p in failed) + "\n"
     report_path.write_text(text.replace("## Metrics", header + "\n## Metrics", 1))

@@ -31,7 +31,7 @@ within the limit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from pkg_common.validation import (
     ParameterError,
@@ -55,7 +55,7 @@ SQRT3 = math.sqrt(3.0)
 @dataclass(frozen=True)
 class FptSvdGains:
     K: float = 20.0  # maximal step length in the x space [rad/s² | m/s²]
-    Lambda: float = 10.0  # Λ of the kinematic prescription [1/s]
+    Lambda: float = field(default=10.0, metadata={"param": "lambda"})  # Λ of (16) [1/s]
     beta: float = 0.2  # forgetting factor of the α buffer
     epsilon1: float = 0.05  # λ_n limit for small steps
     epsilon2: float = 1e-5  # λ_n limit for large steps
@@ -64,7 +64,7 @@ class FptSvdGains:
     model_offset: float = 10.0  # [N | N·m]
     rbf_width: float = 4.0  # RBF weights exp(-width·|q - q_ij|²) [1/rad²]
     x_limit: float = 1.0e4  # |x| beyond this: out of the region of convergence
-    effort_limit: float = 1.0e5  # |Q| per axle [N·m | N]
+    effort_limit: float = field(default=1.0e5, metadata={"param": None})  # |Q| [N·m | N]
     buffer_order: str = "refresh_first"  # α buffer: 'refresh_first' | 'use_first'
     alpha_max: float = 1.0  # upper bound of the α estimate; 0 = unbounded (the literal α_n)
 
@@ -189,3 +189,16 @@ class FptSvd:
                      "xi": xi, "deformed_1": x[0], "deformed_2": x[1], "deformed_3": x[2],
                      "out_of_region": float(out)}
         return LawOutput(effort, (n1, n2, n3), qdn, target, internals)
+
+
+class FptSvdLaw(FptSvd):
+    """The law registered as ``fpt_svd`` (entry point contract, pkg_controllers.laws); its
+    |Q| limit is the controller's ``effort_limit``."""
+
+    Config = FptSvdGains
+
+    def __init__(self, config: FptSvdGains, estimate: PlantParams,
+                 trajectory: NominalTrajectory, effort_limit: float | None = None):
+        if effort_limit is not None and effort_limit != config.effort_limit:
+            config = replace(config, effort_limit=effort_limit)
+        super().__init__(FptSvdConfig(estimate, config, trajectory))

@@ -1,26 +1,91 @@
-"""The registry of laws (name -> constructor) and the controller's parameters -> a config."""
+"""The registry of laws and the controller's parameters -> a config.
+
+Laws are found through the entry-point group ``pkg_controllers.laws`` (``NAME =
+"module:LawClass"``), the built-in ones too (setup.py), so that a law from any installed
+package is selected with ``law:=NAME`` in controller_node and in the in-process loop alike.
+The contract (README: Writing a law):
+
+- ``LawClass.Config`` is a frozen dataclass whose fields, all with defaults, become the
+  parameters ``NAME.<field>`` (a field with ``metadata={"param": "x"}`` is the parameter
+  ``NAME.x``; ``"param": None`` keeps it out). Its ``validate()``, when it has one, raises
+  ``ValueError`` with a message; the node refuses the value with it.
+- ``LawClass(config, estimate, trajectory)`` gets that config, the controller's ``model.*``
+  estimate (PlantParams) and the nominal trajectory; it may also accept the keywords
+  ``variant`` (``model.variant``) and ``effort_limit``. It returns an object with
+  ``reset(t, q, qd)`` and ``update(t, dt, q, qd) -> LawOutput``, and optionally
+  ``observe_applied(effort)`` (the drive the plant applied, before each update).
+- ``LawClass.prefix`` (optional) shares another law's parameters (``slotine_li_fixed`` uses
+  ``slotine_li.*``).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 from dataclasses import dataclass, field
+from functools import cache
+from importlib.metadata import entry_points
 
 from pkg_common.validation import ParameterError, require_choice, require_positive
 from pkg_plant.params import MODELS, PlantParams
 
-from .fpt_svd import FptSvd, FptSvdConfig, FptSvdGains
-from .slotine_li import SlotineLi, SlotineLiConfig, SlotineLiGains
+from .fpt_svd import FptSvdGains
+from .slotine_li import SlotineLiGains
 from .trajectory import NominalTrajectory
 
-LAWS = ("slotine_li", "slotine_li_fixed", "fpt_svd")
-# parameter name under <law>. -> dataclass field (Λ is 'lambda' for users, 'Lambda' in code)
-SL_FIELDS = {"kd": "kd", "lambda": "Lambda", "gamma": "gamma"}
-FPT_FIELDS = {("lambda" if f == "Lambda" else f): f for f in FptSvdGains.__dataclass_fields__
-              if f != "effort_limit"}
+GROUP = "pkg_controllers.laws"
+BUILTIN = ("slotine_li", "slotine_li_fixed", "fpt_svd", "rfpt", "slotine_li_sigma",
+           "slotine_li_emod", "slotine_li_deadzone", "slotine_li_projection")
+
+
+@dataclass(frozen=True)
+class LawSpec:
+    name: str  # law:= value
+    cls: type
+    prefix: str  # parameters are <prefix>.<param>
+    params: tuple  # (parameter name, field name, default)
+
+
+def _params(config_cls) -> tuple:
+    out = []
+    for f in dataclasses.fields(config_cls):
+        param = f.metadata.get("param", f.name) if f.metadata else f.name
+        if param is None:
+            continue
+        if f.default is not dataclasses.MISSING:
+            default = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        else:
+            raise TypeError(f"{config_cls.__name__}.{f.name} has no default")
+        out.append((param, f.name, list(default) if isinstance(default, tuple) else default))
+    return tuple(out)
+
+
+@cache
+def registry() -> dict:
+    """name -> LawSpec of every law installed in the entry-point group."""
+    found = {}
+    for ep in entry_points(group=GROUP):
+        cls = ep.load()
+        found[ep.name] = LawSpec(ep.name, cls, getattr(cls, "prefix", ep.name),
+                                 _params(cls.Config))
+    return found
+
+
+def law_names() -> tuple:
+    names = registry()
+    return tuple([n for n in BUILTIN if n in names] + sorted(set(names) - set(BUILTIN)))
+
+
+LAWS = BUILTIN  # the built-in names; law_names() adds those of other packages
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Everything any law needs; ``make_law`` picks what the chosen law uses."""
+    """Everything any law needs; ``make_law`` picks what the chosen law uses. ``slotine_li``
+    and ``fpt_svd`` are the paper's laws' gains; ``others`` holds (prefix, config) of the
+    rest (their defaults when absent)."""
 
     law: str = "slotine_li"
     estimate: PlantParams = field(default_factory=PlantParams)
@@ -28,31 +93,58 @@ class ControllerConfig:
     slotine_li: SlotineLiGains = field(default_factory=SlotineLiGains)
     fpt_svd: FptSvdGains = field(default_factory=FptSvdGains)
     trajectory: NominalTrajectory = field(default_factory=NominalTrajectory)
+    others: tuple = ()
+    effort_limit: float = 1.0e5
+
+    def config_for(self, spec: LawSpec):
+        if spec.prefix == "slotine_li":
+            return self.slotine_li
+        if spec.prefix == "fpt_svd":
+            return self.fpt_svd
+        return dict(self.others).get(spec.prefix) or spec.cls.Config()
 
     def validate(self) -> ControllerConfig:
-        require_choice("law", self.law, LAWS)
+        require_choice("law", self.law, law_names())
         require_choice("model.variant", self.variant, MODELS)
         self.estimate.validate("model.")
-        self.slotine_li.validate()
-        self.fpt_svd.validate()
         self.trajectory.validate()
+        for prefix, spec in _prefixes().items():  # every law's, not only the chosen one's
+            _validate(self.config_for(spec), prefix)
         return self
+
+
+def _validate(config, prefix: str) -> None:
+    check = getattr(config, "validate", None)
+    if check is None:
+        return
+    try:
+        check()
+    except ParameterError:
+        raise
+    except ValueError as err:
+        raise ParameterError(prefix, config, str(err)) from None
 
 
 def make_law(config: ControllerConfig):
     config.validate()
-    if config.law == "fpt_svd":
-        return FptSvd(FptSvdConfig(config.estimate, config.fpt_svd, config.trajectory))
-    return SlotineLi(SlotineLiConfig(config.estimate, config.slotine_li, config.trajectory,
-                                     config.variant, adapt=config.law == "slotine_li"))
-
-
-def _param(value):
-    return list(value) if isinstance(value, tuple) else value
+    spec = registry()[config.law]
+    context = {"variant": config.variant, "effort_limit": config.effort_limit}
+    accepted = inspect.signature(spec.cls).parameters
+    kwargs = {k: v for k, v in context.items() if k in accepted}
+    return spec.cls(config.config_for(spec), config.estimate, config.trajectory, **kwargs)
 
 
 def _tuple(value):
-    return tuple(value) if isinstance(value, (list, tuple)) else value
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _prefixes() -> dict:
+    """prefix -> LawSpec (the first law of each prefix)."""
+    out = {}
+    for name in law_names():
+        spec = registry()[name]
+        out.setdefault(spec.prefix, spec)
+    return out
 
 
 def defaults() -> dict:
@@ -61,9 +153,9 @@ def defaults() -> dict:
               "nominal_dt": 0.001}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
-    sl, fpt, traj = SlotineLiGains(), FptSvdGains(), NominalTrajectory()
-    values |= {f"slotine_li.{p}": _param(getattr(sl, f)) for p, f in SL_FIELDS.items()}
-    values |= {f"fpt_svd.{p}": _param(getattr(fpt, f)) for p, f in FPT_FIELDS.items()}
+    for prefix, spec in _prefixes().items():
+        values |= {f"{prefix}.{param}": default for param, _, default in spec.params}
+    traj = NominalTrajectory()
     values |= {f"trajectory.{k}": list(getattr(traj, k))
                for k in NominalTrajectory.__dataclass_fields__}
     return values
@@ -73,19 +165,22 @@ def configure(values: dict) -> ControllerConfig:
     """Parameter values -> a validated ControllerConfig; raises ParameterError."""
     require_positive("effort_limit", values["effort_limit"])
     require_positive("nominal_dt", values["nominal_dt"])
+    configs = {}
     try:
+        for prefix, spec in _prefixes().items():
+            kwargs = {f: _tuple(values[f"{prefix}.{p}"]) for p, f, _ in spec.params}
+            if prefix == "fpt_svd":
+                kwargs["effort_limit"] = values["effort_limit"]
+            configs[prefix] = spec.cls.Config(**kwargs)
         config = ControllerConfig(
             law=values["law"],
             estimate=PlantParams(**{k: values[f"model.{k}"]
                                     for k in PlantParams.__dataclass_fields__}),
             variant=values["model.variant"],
-            slotine_li=SlotineLiGains(**{f: _tuple(values[f"slotine_li.{p}"])
-                                         for p, f in SL_FIELDS.items()}),
-            fpt_svd=FptSvdGains(effort_limit=values["effort_limit"],
-                                **{f: values[f"fpt_svd.{p}"] for p, f in FPT_FIELDS.items()}),
+            slotine_li=configs.pop("slotine_li"), fpt_svd=configs.pop("fpt_svd"),
             trajectory=NominalTrajectory(**{k: _tuple(values[f"trajectory.{k}"])
                                             for k in NominalTrajectory.__dataclass_fields__}),
-        )
+            others=tuple(configs.items()), effort_limit=values["effort_limit"])
     except TypeError as err:
-        raise ParameterError("controller", values, str(err)) from None
+        raise ParameterError("controller", values.get("law"), str(err)) from None
     return config.validate()

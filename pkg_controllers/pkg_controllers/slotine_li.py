@@ -25,7 +25,7 @@ from .trajectory import NominalTrajectory
 @dataclass(frozen=True)
 class SlotineLiGains:
     kd: float = 1200.0  # K_D, scalar feedback gain (mixed units, as in the paper)
-    Lambda: float = 10.0  # Λ [1/s]
+    Lambda: float = field(default=10.0, metadata={"param": "lambda"})  # Λ [1/s]
     gamma: tuple[float, float, float] = (0.1, 0.1, 0.001)  # diagonal of G
 
     def validate(self, prefix: str = "slotine_li.") -> SlotineLiGains:
@@ -77,9 +77,32 @@ class SlotineLi:
                            y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2]])  # eq (3)
         internals = {"p_hat_1": p1, "p_hat_2": p2, "p_hat_3": p3,
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
-        if cfg.adapt:  # dp̂/dt = -G⁻¹ Yᵀ S
-            ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])
-            g = self._gain_inv
-            self.p_hat = (p1 - dt * g[0] * ys[0], p2 - dt * g[1] * ys[1],
-                          p3 - dt * g[2] * ys[2])
+        if cfg.adapt:
+            ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])  # Yᵀ S
+            self.p_hat = self.adapted(self.p_hat, ys, s, dt)
         return LawOutput(effort, qn, qdn, np.array(vd), internals)
+
+    def adapted(self, p_hat, ys, s, dt: float):
+        """p̂_{n+1} from dp̂/dt = -G⁻¹ Yᵀ S (explicit Euler); the robust variants override it."""
+        g = self._gain_inv
+        return (p_hat[0] - dt * g[0] * ys[0], p_hat[1] - dt * g[1] * ys[1],
+                p_hat[2] - dt * g[2] * ys[2])
+
+
+class AdaptiveSlotineLi(SlotineLi):
+    """The law registered as ``slotine_li`` (entry point contract, pkg_controllers.laws)."""
+
+    Config = SlotineLiGains
+    ADAPT = True
+
+    def __init__(self, config: SlotineLiGains, estimate: PlantParams,
+                 trajectory: NominalTrajectory, variant: str = "paper"):
+        super().__init__(SlotineLiConfig(estimate, config, trajectory, variant,
+                                         adapt=self.ADAPT))
+
+
+class FixedSlotineLi(AdaptiveSlotineLi):
+    """``slotine_li_fixed``: p̂ held at the model estimate; shares the slotine_li.* gains."""
+
+    prefix = "slotine_li"
+    ADAPT = False

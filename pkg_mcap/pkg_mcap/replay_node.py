@@ -153,6 +153,11 @@ class ReplayNode(Node):
         if self.sent_at is None:
             if self.pub_state.get_subscription_count() >= 1:
                 self._send()
+            elif time.monotonic() - self._created > self.values["discovery_timeout"]:
+                self.get_logger().error(
+                    f"replay: no controller subscribed to {JOINT_STATES} within "
+                    f"discovery_timeout={self.values['discovery_timeout']} s")
+                self.done.set_result(EXIT_FAILURE)
             return
         waited = time.monotonic() - self.sent_at
         if waited > self.values["timeout"]:

@@ -1,0 +1,143 @@
+"""The robust modifications of Slotine-Li adaptation, made for the failures the paper shows
+(p̂ drifting to unphysical values under friction and disturbance, Figs. 10, 13). Each keeps
+the control law (3) and changes only the update of p̂ (Γ = G⁻¹, explicit Euler):
+
+    slotine_li_sigma       dp̂/dt = -Γ (Yᵀ S + σ (p̂ - p̂₀)),  p̂₀ = the model estimate  (Ioannou)
+    slotine_li_emod        dp̂/dt = -Γ (Yᵀ S + σ_e ‖S‖ p̂)                            (Narendra)
+    slotine_li_deadzone    dp̂/dt = -w(‖S‖) Γ Yᵀ S,  w = 0 below e₀, min(1, (‖S‖-e₀)/ramp) above
+    slotine_li_projection  the masses m1 = p̂1, m2 = p̂2, M = p̂3 - p̂1 - p̂2 kept in the box
+                           [p_min, p_max] (default: every mass >= 0.1 kg)
+
+The projection clips the Euler step in mass coordinates, so inside the box
+``slotine_li_projection`` equals plain Slotine-Li exactly. (A box on p itself could not keep M
+positive: M is p̂3 - p̂1 - p̂2.) The leakage of σ- and e-modification
+is integrated implicitly (p̂_{n+1} appears in the leak term): Γ reaches 1000 on p3, and an
+explicit Euler leak is stable only for dt Γ σ < 2 (σ < 2 at dt = 1 ms, and less for e-mod
+whenever ‖S‖ is large); the implicit step is stable for every σ and equal to first order.
+No rclpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pkg_common.validation import (
+    ParameterError,
+    require_nonnegative,
+    require_positive,
+    require_vector,
+)
+from pkg_plant.params import PlantParams
+
+from pkg_plant import model
+
+from .slotine_li import SlotineLi, SlotineLiConfig, SlotineLiGains
+from .trajectory import NominalTrajectory
+
+
+@dataclass(frozen=True)
+class SigmaGains(SlotineLiGains):
+    sigma: float = 5.0  # σ, leakage towards the model estimate (in Γ units)
+
+    def validate(self, prefix: str = "slotine_li_sigma.") -> SigmaGains:
+        super().validate(prefix)
+        require_nonnegative(prefix + "sigma", self.sigma)
+        return self
+
+
+@dataclass(frozen=True)
+class EmodGains(SlotineLiGains):
+    sigma_e: float = 20.0  # σ_e, leakage towards 0 scaled by ‖S‖
+
+    def validate(self, prefix: str = "slotine_li_emod.") -> EmodGains:
+        super().validate(prefix)
+        require_nonnegative(prefix + "sigma_e", self.sigma_e)
+        return self
+
+
+@dataclass(frozen=True)
+class DeadzoneGains(SlotineLiGains):
+    e0: float = 0.05  # ‖S‖ below which p̂ is frozen [rad/s, mixed]
+    ramp: float = 0.05  # width of the ramp from no to full adaptation above e0
+
+    def validate(self, prefix: str = "slotine_li_deadzone.") -> DeadzoneGains:
+        super().validate(prefix)
+        require_nonnegative(prefix + "e0", self.e0)
+        require_positive(prefix + "ramp", self.ramp)
+        return self
+
+
+@dataclass(frozen=True)
+class ProjectionGains(SlotineLiGains):
+    p_min: tuple[float, float, float] = (0.1, 0.1, 0.1)  # lower bounds of m1, m2, M [kg]
+    p_max: tuple[float, float, float] = (1.0e3, 1.0e3, 1.0e3)  # upper bounds of m1, m2, M [kg]
+
+    def validate(self, prefix: str = "slotine_li_projection.") -> ProjectionGains:
+        super().validate(prefix)
+        low = require_vector(prefix + "p_min", self.p_min)
+        high = require_vector(prefix + "p_max", self.p_max)
+        if not all(a < b for a, b in zip(low, high)):
+            raise ParameterError(prefix + "p_min", self.p_min, "must be below p_max")
+        return self
+
+
+class _Robust(SlotineLi):
+    """A robust Slotine-Li law, as the entry-point contract builds it."""
+
+    NAME = ""
+    Config = SlotineLiGains
+
+    def __init__(self, config: SlotineLiGains, estimate: PlantParams,
+                 trajectory: NominalTrajectory, variant: str = "paper"):
+        super().__init__(SlotineLiConfig(estimate, config, trajectory, variant))
+        self.name = self.NAME
+        self.p_model = tuple(model.parameter_vector(estimate).tolist())  # p̂₀
+
+
+class SigmaModification(_Robust):
+    Config = SigmaGains
+    NAME = "slotine_li_sigma"
+
+    def adapted(self, p_hat, ys, s, dt):
+        g, sigma, p0 = self._gain_inv, self.config.gains.sigma, self.p_model
+        return tuple((p_hat[i] - dt * g[i] * (ys[i] - sigma * p0[i])) / (1 + dt * g[i] * sigma)
+                     for i in range(3))
+
+
+class EModification(_Robust):
+    Config = EmodGains
+    NAME = "slotine_li_emod"
+
+    def adapted(self, p_hat, ys, s, dt):
+        g = self._gain_inv
+        leak = self.config.gains.sigma_e * math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        return tuple((p_hat[i] - dt * g[i] * ys[i]) / (1 + dt * g[i] * leak) for i in range(3))
+
+
+class DeadZone(_Robust):
+    Config = DeadzoneGains
+    NAME = "slotine_li_deadzone"
+
+    def adapted(self, p_hat, ys, s, dt):
+        gains = self.config.gains
+        norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        weight = min(1.0, (norm - gains.e0) / gains.ramp) if norm > gains.e0 else 0.0
+        if weight == 0.0:
+            return p_hat
+        g = self._gain_inv
+        return tuple(p_hat[i] - dt * weight * g[i] * ys[i] for i in range(3))
+
+
+class Projection(_Robust):
+    Config = ProjectionGains
+    NAME = "slotine_li_projection"
+
+    def adapted(self, p_hat, ys, s, dt):
+        low, high = self.config.gains.p_min, self.config.gains.p_max
+        p1, p2, p3 = super().adapted(p_hat, ys, s, dt)
+        m1, m2, cart = (min(high[i], max(low[i], m)) for i, m in
+                        enumerate((p1, p2, p3 - p1 - p2)))
+        if (m1, m2, cart) == (p1, p2, p3 - p1 - p2):
+            return p1, p2, p3  # inside the box: the plain step, bit for bit
+        return m1, m2, cart + m1 + m2
