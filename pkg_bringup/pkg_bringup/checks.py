@@ -91,16 +91,25 @@ def _node_values(node: str, defaults: dict, file_values: dict, overrides: dict) 
     return values
 
 
-def check_run(scenario: str, law: str, sync: str, duration: float, extra: dict) -> bool:
-    """Check the run's every parameter as its node will; returns whether the scenario has a
-    disturbance. Raises ExperimentError naming the node and the parameter."""
+def _nodes():
     from pkg_controllers.laws import configure as configure_controller
     from pkg_controllers.laws import defaults as controller_defaults
-    from pkg_disturbance.disturbance_node import configure as configure_disturbance
-    from pkg_disturbance.disturbance_node import defaults as disturbance_defaults
+    from pkg_disturbance.profiles import configure as configure_disturbance
+    from pkg_disturbance.profiles import defaults as disturbance_defaults
     from pkg_plant.run_settings import configure as configure_plant
     from pkg_plant.run_settings import defaults as plant_defaults
 
+    return {"plant": (plant_defaults, configure_plant),
+            "controller": (controller_defaults, configure_controller),
+            "disturbance": (disturbance_defaults, configure_disturbance)}
+
+
+def node_values(scenario: str, law: str, sync: str, duration: float, extra: dict,
+                adjust=None) -> dict:
+    """node -> its parameter values (defaults, the scenario file, the run's own, ``extra``),
+    each checked by the node's own ``configure``. ``adjust(values)`` may change them (the
+    sweeps' derived knobs) before the check. Raises ExperimentError naming the node and the
+    parameter."""
     if law not in law_names():
         raise ExperimentError("experiment", f"unknown law '{law}'; one of "
                               + ", ".join(law_names()))
@@ -108,17 +117,23 @@ def check_run(scenario: str, law: str, sync: str, duration: float, extra: dict) 
     sections = {n: _flatten((document.get(n) or {}).get("ros__parameters", {})) for n in NODES}
     fixed = {"plant": {"sync": sync, "duration": duration}, "controller": {"law": law},
              "disturbance": {"sync": sync}}
-    checks = {"plant": (plant_defaults, configure_plant),
-              "controller": (controller_defaults, configure_controller),
-              "disturbance": (disturbance_defaults, configure_disturbance)}
-    values = {}
-    for node, (defaults, configure) in checks.items():
-        values[node] = _node_values(node, defaults(), sections[node] | fixed[node],
-                                    extra.get(node, {}))
+    values = {node: _node_values(node, defaults(), sections[node] | fixed[node],
+                                 extra.get(node, {}))
+              for node, (defaults, _) in _nodes().items()}
+    if adjust is not None:
+        adjust(values)
+    for node, (_, configure) in _nodes().items():
         try:
             configure(values[node])
         except ParameterError as err:
             raise ExperimentError(node, str(err)) from None
+    return values
+
+
+def check_run(scenario: str, law: str, sync: str, duration: float, extra: dict) -> bool:
+    """Check the run's every parameter as its node will; returns whether the scenario has a
+    disturbance."""
+    values = node_values(scenario, law, sync, duration, extra)
     return bool(values["plant"]["use_disturbance"])
 
 

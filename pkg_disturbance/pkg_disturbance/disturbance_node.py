@@ -11,32 +11,16 @@ from pkg_common.messages import graph_qos
 from pkg_common.names import CLOCK, DISTURBANCE, JOINT_NAMES, JOINT_STATES
 from pkg_common.parameters import declare, refuse
 from pkg_common.runner import run_node
-from pkg_common.validation import ParameterError, require_choice
+from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, header_stamp_ns
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from .profiles import DisturbanceConfig, make_profile
+from .profiles import configure, defaults, make_profile
 
-SYNC_MODES = ("lockstep", "realtime")
 DISTURBANCE_WIRE = JointStateWire(JOINT_NAMES, 0, 0, 3)
-
-
-def defaults() -> dict:
-    c = DisturbanceConfig()
-    values = {k: list(v) if isinstance(v, tuple) else v
-              for k, v in ((k, getattr(c, k)) for k in DisturbanceConfig.__dataclass_fields__)}
-    values["sync"] = "lockstep"
-    return values
-
-
-def configure(values: dict) -> DisturbanceConfig:
-    require_choice("sync", values["sync"], SYNC_MODES)
-    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()
-              if k in DisturbanceConfig.__dataclass_fields__}
-    return DisturbanceConfig(**fields).validate()
 
 
 def load_replay(path: str):

@@ -128,3 +128,23 @@ def make_profile(config: DisturbanceConfig, rng: np.random.Generator | None = No
             raise ParameterError("profile", kind, "replay needs the recorded disturbance")
         f = replay
     return _windowed(config, f)
+
+
+SYNC_MODES = ("lockstep", "realtime")
+
+
+def defaults() -> dict:
+    """The disturbance node's parameters and their defaults."""
+    c = DisturbanceConfig()
+    values = {k: list(v) if isinstance(v, tuple) else v
+              for k, v in ((k, getattr(c, k)) for k in DisturbanceConfig.__dataclass_fields__)}
+    values["sync"] = "lockstep"
+    return values
+
+
+def configure(values: dict) -> DisturbanceConfig:
+    """Parameter values -> a validated DisturbanceConfig; raises ParameterError."""
+    require_choice("sync", values["sync"], SYNC_MODES)
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()
+              if k in DisturbanceConfig.__dataclass_fields__}
+    return DisturbanceConfig(**fields).validate()

@@ -1,0 +1,362 @@
+"""Robustness maps: grids of in-process closed loops (the oracle, equal to the graph bit for
+bit), run as Dask tasks.
+
+    python -m pkg_bringup.sweep --laws slotine_li,fpt_svd --vary NODE:PARAM=START:STOP:COUNT
+        [--vary ...] [--scenario NAME] [--duration S] [--settle S] [--max-error RAD]
+        [--scheduler tcp://HOST:PORT] [--workers N] [--out DIR]
+
+Each point applies the scenario's parameters and the varied ones by their ROS names, exactly as
+the nodes take them (``controller:fpt_svd.K``, ``plant:lugre.coulomb``), plus three derived
+knobs: ``plant:friction_scale`` (every LuGre force parameter × s, friction on for s > 0, off
+for 0),
+``disturbance:amplitude_scale`` and ``controller:model_scale`` (the controller's mass estimates
+= the plant's masses × s). Several ``--vary`` make a full grid. A point that leaves the plant's
+bounds or whose tracking error exceeds ``--max-error`` is a result (``diverged``, with the
+time), not a crash. Finished points are kept in DIR/points.jsonl, so the same command run again
+computes only the missing ones. DIR gets results.csv, a map per law and report.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .checks import ExperimentError, node_values, scenarios
+
+KNOBS = ("plant:friction_scale", "disturbance:amplitude_scale", "controller:model_scale")
+FORCE_PARAMETERS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction")  # not v_s
+COLUMNS = ("rms_1", "rms_2", "rms_3", "max_abs_1", "max_abs_2", "max_abs_3", "tv_1", "tv_2",
+           "tv_3", "diverged", "diverged_at", "p_hat_1", "p_hat_2", "p_hat_3", "worker")
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str  # NODE:PARAM
+    values: tuple  # the grid's values along it
+
+    @staticmethod
+    def parse(text: str) -> Axis:
+        name, sep, spec = text.partition("=")
+        node, colon, param = name.partition(":")
+        parts = spec.split(":")
+        if not sep or not colon or not param or len(parts) != 3:
+            raise ExperimentError("sweep", f"--vary {text!r}: expected "
+                                  "NODE:PARAM=START:STOP:COUNT")
+        try:
+            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+        except ValueError:
+            raise ExperimentError("sweep", f"--vary {text!r}: START and STOP must be numbers "
+                                  "and COUNT an integer") from None
+        if count < 1 or not (math.isfinite(start) and math.isfinite(stop)):
+            raise ExperimentError("sweep", f"--vary {text!r}: COUNT must be >= 1 and the range "
+                                  "finite")
+        if count == 1 and start != stop:
+            raise ExperimentError("sweep", f"--vary {text!r}: one point needs START = STOP")
+        return Axis(name, tuple(np.linspace(start, stop, count).tolist()))
+
+
+def grid(axes) -> list[dict]:
+    points = [{}]
+    for axis in axes:
+        points = [{**p, axis.name: v} for p in points for v in axis.values]
+    return points
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a sweep computes; a DIR holds one spec."""
+
+    laws: tuple
+    axes: tuple
+    scenario: str
+    duration: float
+    settle: float
+    max_error: float
+
+    def as_dict(self) -> dict:
+        return {"laws": list(self.laws), "axes": [[a.name, list(a.values)] for a in self.axes],
+                "scenario": self.scenario, "duration": self.duration, "settle": self.settle,
+                "max_error": self.max_error}
+
+
+def _adjuster(point: dict):
+    def adjust(values: dict) -> None:
+        for name, value in point.items():
+            node, _, param = name.partition(":")
+            if name == "plant:friction_scale":
+                values["plant"]["friction"] = value > 0  # the knob also turns it on
+                if value == 0:
+                    continue  # off: the parameters themselves stay valid
+                for f in FORCE_PARAMETERS:
+                    values["plant"][f"lugre.{f}"] = [v * value for v in
+                                                    values["plant"][f"lugre.{f}"]]
+            elif name == "disturbance:amplitude_scale":
+                values["disturbance"]["amplitude"] = [v * value for v in
+                                                      values["disturbance"]["amplitude"]]
+            elif name == "controller:model_scale":
+                for m in ("M", "m1", "m2"):
+                    values["controller"][f"model.{m}"] = values["plant"][m] * value
+    return adjust
+
+
+def _extra(point: dict) -> dict:
+    extra: dict = {}
+    for name, value in point.items():
+        if name in KNOBS:
+            continue
+        node, _, param = name.partition(":")
+        extra.setdefault(node, {})[param] = value
+    return extra
+
+
+def point_values(spec: Spec, law: str, point: dict) -> dict:
+    """The nodes' parameter values of one point, checked by the nodes' own configure."""
+    for name in point:
+        node = name.partition(":")[0]
+        if node not in ("plant", "controller", "disturbance") or ":" not in name:
+            raise ExperimentError("sweep", f"--vary {name}: NODE must be plant, controller "
+                                  "or disturbance")
+    return node_values(spec.scenario, law, "lockstep", spec.duration, _extra(point),
+                       _adjuster(point))
+
+
+def run_point(spec: Spec, law: str, point: dict) -> dict:
+    """One closed loop, as the graph would run it; the metrics of its settled window."""
+    from pkg_analysis.metrics import settled_start
+    from pkg_controllers.closed_loop import run_closed_loop
+    from pkg_controllers.laws import configure as configure_controller
+    from pkg_controllers.laws import make_law
+    from pkg_disturbance.profiles import configure as configure_disturbance
+    from pkg_disturbance.profiles import make_profile
+    from pkg_plant.run_settings import configure as configure_plant
+    from pkg_plant.stepper import PlantStepper
+
+    values = point_values(spec, law, point)
+    settings, plant_config, initial = configure_plant(values["plant"])
+    disturbance = None
+    if settings.use_disturbance:
+        config = configure_disturbance(values["disturbance"])
+        disturbance = make_profile(config, np.random.default_rng(config.seed))
+    controller = values["controller"]
+    result = run_closed_loop(PlantStepper(plant_config),
+                             make_law(configure_controller(controller)), initial,
+                             settings.duration, settings.dt, disturbance,
+                             effort_limit=controller["effort_limit"], settings=settings)
+    return metrics_row(result, spec, settled_start(result.t, spec.settle))
+
+
+def metrics_row(result, spec: Spec, start: float) -> dict:
+    error = result.q - result.q_nominal
+    row = {}
+    window = result.t >= start
+    finite = np.all(np.isfinite(error), axis=1)
+    too_far = np.flatnonzero(~finite | (np.abs(error) > spec.max_error).any(axis=1))
+    diverged_at = None
+    if result.failure is not None:
+        diverged_at = float(result.t[-1] + (result.t[1] - result.t[0] if len(result.t) > 1
+                                            else 0.0))
+    if len(too_far):
+        diverged_at = float(result.t[too_far[0]]) if diverged_at is None else \
+            min(diverged_at, float(result.t[too_far[0]]))
+    e = error[window & finite]
+    q = result.effort[window]
+    for k in range(3):
+        row[f"rms_{k + 1}"] = float(np.sqrt(np.mean(e[:, k] ** 2))) if len(e) else math.nan
+        row[f"max_abs_{k + 1}"] = float(np.abs(e[:, k]).max()) if len(e) else math.nan
+        row[f"tv_{k + 1}"] = float(np.abs(np.diff(q[:, k])).sum()) if len(q) > 1 else math.nan
+    row["diverged"] = diverged_at is not None
+    row["diverged_at"] = diverged_at
+    for k in range(3):
+        p = result.internals.get(f"p_hat_{k + 1}")
+        row[f"p_hat_{k + 1}"] = float(p[-1]) if p is not None and len(p) else None
+    return row
+
+
+def run_batch(spec_dict: dict, tasks: list) -> list:
+    """Dask task: several (law, point) pairs; rows with the worker's address."""
+    try:
+        from distributed import get_worker
+
+        where = get_worker().address
+    except (ImportError, ValueError):
+        where = "local"
+    spec = Spec(tuple(spec_dict["laws"]), tuple(Axis(n, tuple(v)) for n, v in
+                                                spec_dict["axes"]),
+                spec_dict["scenario"], spec_dict["duration"], spec_dict["settle"],
+                spec_dict["max_error"])
+    rows = []
+    for law, point in tasks:
+        row = run_point(spec, law, point)
+        rows.append({"law": law, **point, **row, "worker": where})
+    return rows
+
+
+def _key(law: str, point: dict) -> str:
+    return json.dumps([law, sorted((k, repr(v)) for k, v in point.items())])
+
+
+def _batches(tasks: list, workers: int) -> list:
+    """About four tasks per worker, so that task overhead stays small and the load even."""
+    size = max(1, math.ceil(len(tasks) / (4 * max(1, workers))))
+    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+
+
+def load_done(out: Path, spec: Spec) -> dict:
+    spec_file = out / "sweep.json"
+    if spec_file.exists():
+        if json.loads(spec_file.read_text()) != spec.as_dict():
+            raise ExperimentError("sweep", f"{out} holds a sweep of other laws, axes or "
+                                  "settings (sweep.json); choose another --out")
+    else:
+        out.mkdir(parents=True, exist_ok=True)
+        spec_file.write_text(json.dumps(spec.as_dict(), indent=1))
+    done = {}
+    points = out / "points.jsonl"
+    if points.exists():
+        for line in points.read_text().splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by a kill: computed again
+            point = {a.name: row[a.name] for a in spec.axes}
+            done[_key(row["law"], point)] = row
+    return done
+
+
+def _client(scheduler: str | None, workers: int):
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="5s"), None
+        except (OSError, TimeoutError) as err:
+            raise ExperimentError("sweep", f"--scheduler {scheduler}: no Dask scheduler "
+                                  f"answers ({type(err).__name__}: {err})") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int = 0,
+              log=print) -> list[dict]:
+    import os
+
+    from distributed import as_completed
+
+    points = grid(spec.axes)
+    for law in spec.laws:  # every argument checked before any worker starts
+        point_values(spec, law, points[0])
+        point_values(spec, law, points[-1])
+    done = load_done(out, spec)
+    tasks = [(law, p) for law in spec.laws for p in points if _key(law, p) not in done]
+    total = len(spec.laws) * len(points)
+    log(f"sweep: {total} points ({len(done)} kept from {out}), {spec.duration} s each")
+    if tasks:
+        workers = workers or os.cpu_count() or 1
+        client, cluster = _client(scheduler, workers)
+        try:
+            started, finished = time.monotonic(), len(done)
+            nworkers = max(1, len(client.scheduler_info()["workers"]))
+            futures = [client.submit(run_batch, spec.as_dict(), batch, pure=False)
+                       for batch in _batches(tasks, nworkers)]
+            with open(out / "points.jsonl", "a") as sink:
+                for future in as_completed(futures):
+                    rows = future.result()
+                    for row in rows:
+                        sink.write(json.dumps(row) + "\n")
+                        done[_key(row["law"], {a.name: row[a.name] for a in spec.axes})] = row
+                    sink.flush()
+                    finished += len(rows)
+                    elapsed = time.monotonic() - started
+                    rate = (finished - (total - len(tasks))) / elapsed if elapsed > 0 else 0.0
+                    left = (total - finished) / rate if rate > 0 else float("inf")
+                    log(f"[{finished}/{total}] points done, {rate:.1f} points/s, "
+                        f"{left:.0f} s left")
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    rows = [done[_key(law, p)] for law in spec.laws for p in points]
+    write_csv(rows, spec, out / "results.csv")
+    return rows
+
+
+def _text(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)  # reads back exactly
+    return str(value)
+
+
+def write_csv(rows: list, spec: Spec, path: Path) -> None:
+    import csv
+
+    header = ["law", *(a.name for a in spec.axes), *COLUMNS]
+    with open(path, "w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([_text(row.get(h)) for h in header])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--laws", default="slotine_li,fpt_svd")
+    parser.add_argument("--vary", action="append", default=[], metavar="NODE:PARAM=A:B:N",
+                        required=True)
+    parser.add_argument("--scenario", default="friction_disturbance")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--settle", type=float, default=5.0)
+    parser.add_argument("--max-error", type=float, default=1.0,
+                        help="|e| beyond this [rad | m] counts as diverged (default 1)")
+    parser.add_argument("--scheduler", default=None, help="tcp://HOST:PORT of a Dask cluster")
+    parser.add_argument("--workers", type=int, default=0, help="LocalCluster workers "
+                        "(default: one per core)")
+    parser.add_argument("--out", type=Path, default=Path("runs/sweep"))
+    args = parser.parse_args(argv)
+    try:
+        if args.scenario not in scenarios():
+            raise ExperimentError("sweep", f"unknown scenario '{args.scenario}'; one of "
+                                  + ", ".join(scenarios()))
+        if not args.duration > 0 or args.settle < 0 or not args.max_error > 0:
+            raise ExperimentError("sweep", "--duration and --max-error must be > 0, "
+                                  "--settle >= 0")
+        if args.out.exists() and not args.out.is_dir():
+            raise ExperimentError("sweep", f"--out {args.out} exists and is not a folder")
+        spec = Spec(tuple(args.laws.split(",")), tuple(Axis.parse(v) for v in args.vary),
+                    args.scenario, args.duration, args.settle, args.max_error)
+        names = [a.name for a in spec.axes]
+        if len(set(names)) != len(names):
+            raise ExperimentError("sweep", "a parameter is varied twice")
+        rows = run_sweep(spec, args.out, args.scheduler, args.workers,
+                         log=lambda m: print(m, flush=True))
+    except ExperimentError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"error: {err.filename or args.out}: {err.strerror or err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"sweep: interrupted; finished points are kept in {args.out}/points.jsonl",
+              file=sys.stderr)
+        return 130
+    from .sweep_report import write_report
+
+    report = write_report(rows, spec, args.out, " ".join(["scripts/sweep.sh", *sys.argv[1:]])
+                          if argv is None else " ".join(["scripts/sweep.sh", *argv]))
+    print(f"sweep: {len(rows)} points; {args.out}/results.csv; report {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

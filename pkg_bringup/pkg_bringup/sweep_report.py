@@ -1,0 +1,112 @@
+"""Maps of a sweep: per law a heatmap for each pair of varied parameters (a curve for one),
+the ratio map Slotine-Li / FPT/SVD, and report.md with the command that made them."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+METRIC = "rms_1"  # settled RMS of q1 [rad]
+
+
+def _worst(rows, law, x_name, y_name, xs, ys, metric=METRIC):
+    """(len(ys), len(xs)) table of the metric, the worst over the other varied parameters;
+    a diverged point counts as inf."""
+    table = np.full((len(ys), len(xs)), np.nan)
+    for row in rows:
+        if row["law"] != law:
+            continue
+        i, j = ys.index(row[y_name]), xs.index(row[x_name])
+        value = np.inf if row["diverged"] else row[metric]
+        table[i, j] = value if np.isnan(table[i, j]) else max(table[i, j], value)
+    return table
+
+
+def _heatmap(ax, table, xs, ys, x_name, y_name, title, log=True, label="settled RMS e1 [rad]"):
+    shown = np.where(np.isinf(table), np.nan, table)
+    finite = shown[np.isfinite(shown)]
+    if log and finite.size:
+        shown = np.log10(shown)
+        label = "log10 " + label
+    image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis",
+                      extent=(-0.5, len(xs) - 0.5, -0.5, len(ys) - 0.5))
+    for i, j in zip(*np.nonzero(np.isinf(table))):
+        ax.text(j, i, "×", ha="center", va="center", color="red", fontsize=9)
+    ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=45, fontsize=7)
+    ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys], fontsize=7)
+    ax.set_xlabel(x_name)
+    ax.set_ylabel(y_name)
+    ax.set_title(title, fontsize=9)
+    plt.colorbar(image, ax=ax, label=label)
+
+
+def maps(rows, spec, out: Path) -> list[Path]:
+    figures = out / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    made = []
+    axes = list(spec.axes)
+    for law in spec.laws:
+        if len(axes) == 1:
+            a = axes[0]
+            xs = list(a.values)
+            values = [next(r for r in rows if r["law"] == law and r[a.name] == x)
+                      for x in xs]
+            fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+            ax.semilogy(xs, [np.nan if r["diverged"] else r[METRIC] for r in values], "o-")
+            for x, r in zip(xs, values):
+                if r["diverged"]:
+                    ax.axvline(x, color="red", alpha=0.3)
+            ax.set_xlabel(a.name)
+            ax.set_ylabel("settled RMS e1 [rad] (red: diverged)")
+            ax.set_title(f"{law}: {spec.scenario}")
+            path = figures / f"{law}-{a.name.replace(':', '_')}.png"
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            made.append(path)
+            continue
+        for x, y in itertools.combinations(axes, 2):
+            fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+            _heatmap(ax, _worst(rows, law, x.name, y.name, list(x.values), list(y.values)),
+                     list(x.values), list(y.values), x.name, y.name,
+                     f"{law}, {spec.scenario} (× diverged; worst over other axes)")
+            path = figures / f"{law}-{x.name.replace(':', '_')}-{y.name.replace(':', '_')}.png"
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            made.append(path)
+    if {"slotine_li", "fpt_svd"} <= set(spec.laws) and len(axes) >= 2:
+        for x, y in itertools.combinations(axes, 2):
+            xs, ys = list(x.values), list(y.values)
+            ratio = _worst(rows, "slotine_li", x.name, y.name, xs, ys) / \
+                _worst(rows, "fpt_svd", x.name, y.name, xs, ys)
+            fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+            _heatmap(ax, ratio, xs, ys, x.name, y.name, "Slotine-Li / FPT/SVD settled RMS e1",
+                     label="ratio")
+            path = figures / f"ratio-{x.name.replace(':', '_')}-{y.name.replace(':', '_')}.png"
+            fig.savefig(path, dpi=90)
+            plt.close(fig)
+            made.append(path)
+    return made
+
+
+def write_report(rows, spec, out: Path, command: str) -> Path:
+    figures = maps(rows, spec, out)
+    lines = [f"# Robustness map: {spec.scenario}", "", f"`{command}`", "",
+             f"{len(rows)} points, {spec.duration} s each; settled window t ≥ {spec.settle} s; "
+             f"a point whose |e| exceeds {spec.max_error} (or that leaves the plant's bounds) "
+             "counts as diverged (× in the maps).", "", "| law | points | diverged | "
+             "best settled RMS e1 [rad] | median |", "|---|---|---|---|---|"]
+    for law in spec.laws:
+        mine = [r for r in rows if r["law"] == law]
+        ok = [r[METRIC] for r in mine if not r["diverged"]]
+        lines.append(f"| {law} | {len(mine)} | {sum(r['diverged'] for r in mine)} | "
+                     + (f"{min(ok):.3e} | {np.median(ok):.3e} |" if ok else "– | – |"))
+    lines += [""] + [f"![{p.stem}]({p.relative_to(out)})" for p in figures] + [""]
+    path = out / "report.md"
+    path.write_text("\n".join(lines))
+    return path
