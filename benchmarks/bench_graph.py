@@ -1,104 +1,90 @@
-"""Lockstep speed of the full graph with recording, beside the bare rclpy round-trip rate
-measured in the same run (the limit: one state/command round trip per step), for the default
-executor and the EventsExecutor. Targets: >= 2x real time, and >= 0.75 of the limit."""
+"""Lockstep speed of the graph, beside the limits of its own message pattern measured in the
+same run (benchmarks.bare_graph: the same seven topics and handshake, raw bytes, no work):
+
+- the bare graph as four processes and composed in one, steps/s;
+- the full graph with recording (friction_disturbance, fpt_svd, 20 s), separate processes and
+  composed: the plant's own x real time, and the ratios to 2x / 5x real time and to the limits;
+- run_experiment.sh end to end (start-up, run, shutdown, metrics), and the start-up alone: from
+  launching the script to the plant's first step.
+
+Targets (the speed issue): separate >= 2x real time and >= 0.8 of its limit; composed >= 5x
+and >= 0.5 of its limit; a 20 s run_experiment.sh >= 1.6x (composed >= 3x); start-up <= 2 s.
+"""
 
 from __future__ import annotations
 
 import os
+import random
 import re
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
-import rclpy
-from pkg_bringup.experiment import run_experiment
-from pkg_common.messages import graph_qos, joint_state
-from pkg_common.runner import make_executor
-from rclpy.node import Node
-from sensor_msgs.msg import JointState
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def round_trip_rate(executor: str, n: int = 3000) -> float:
-    env = {**os.environ, "LAB_EXECUTOR": executor}
-    echo = subprocess.Popen([sys.executable, "-m", "benchmarks.echo_node"], env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    os.environ["LAB_EXECUTOR"] = executor
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = Node("pinger", context=context)
-    got = threading.Event()
-    node.create_subscription(JointState, "/bench/pong", lambda m: got.set(), graph_qos())
-    pub = node.create_publisher(JointState, "/bench/ping", graph_qos())
-    ex = make_executor(context)
-    ex.add_node(node)
-    try:
-        deadline = time.monotonic() + 30
-        while pub.get_subscription_count() < 1 or node.count_publishers("/bench/pong") < 1:
-            ex.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline:
-                raise RuntimeError("echo node not found")
-        msg = joint_state(0, ("a", "b", "c"), (0, 0, 0), (0, 0, 0), (0, 0, 0))
-        for _ in range(50):  # warm up; also completes discovery both ways
-            got.clear()
-            pub.publish(msg)
-            while not got.is_set():
-                ex.spin_once(timeout_sec=0.5)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            got.clear()
-            pub.publish(msg)
-            while not got.is_set():
-                ex.spin_once(timeout_sec=0.5)
-        return n / (time.perf_counter() - t0)
-    finally:
-        echo.terminate()
-        echo.wait(timeout=10)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+def env() -> dict:
+    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200)),
+            "PYTHONUNBUFFERED": "1"}
 
 
-def graph_speed(executor: str, duration: float = 5.0) -> float:
-    os.environ["LAB_EXECUTOR"] = executor
+def bare(composed: bool, steps: int = 5000) -> float:
+    e = env()
+    cmd = [sys.executable, "-m", "benchmarks.bare_graph"]
+    if composed:
+        out = subprocess.run([*cmd, "plant", "controller", "disturbance", "recorder",
+                              "--steps", str(steps)], capture_output=True, text=True,
+                             env=e, timeout=300).stdout
+    else:
+        peers = [subprocess.Popen([*cmd, role], env=e, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+                 for role in ("controller", "disturbance", "recorder")]
+        try:
+            out = subprocess.run([*cmd, "plant", "--steps", str(steps)], capture_output=True,
+                                 text=True, env=e, timeout=300).stdout
+        finally:
+            for p in peers:
+                p.terminate()
+                p.wait(timeout=30)
+    return float(re.search(r"steps/s (\d+)", out).group(1))
+
+
+def experiment(compose: bool, duration: float = 20.0) -> tuple[float, float, float]:
+    """(plant's x real time, the whole command's x real time, start-up s)."""
     with tempfile.TemporaryDirectory() as tmp:
-        result = run_experiment("friction_disturbance", "fpt_svd", "lockstep", duration,
-                                Path(tmp) / "run", log=lambda m: None)
-        if result.code != 0:
-            raise RuntimeError(f"graph run failed: {result.failed}")
-        log = (Path(tmp) / "run" / "logs" / "plant.log").read_text()
-    return float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
-
-
-def plant_and_controller_speed(executor: str, duration: float = 5.0) -> float:
-    """The same handshake without recorder and disturbance: what the two cores give the
-    critical path alone."""
-    env = {**os.environ, "LAB_EXECUTOR": executor}
-    controller = subprocess.Popen([sys.executable, "-m", "pkg_controllers.controller_node",
-                                   "--ros-args", "-p", "law:=fpt_svd"], env=env,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    try:
-        plant = subprocess.run([sys.executable, "-m", "pkg_plant.plant_node", "--ros-args",
-                                "-p", f"duration:={duration}", "-p", "friction:=true"],
-                               env=env, capture_output=True, text=True, timeout=300)
-    finally:
-        controller.terminate()
-        controller.wait(timeout=30)
-    return float(re.search(r"\(([\d.]+)x real time\)", plant.stderr + plant.stdout).group(1))
+        out = Path(tmp) / "run"
+        args = ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--scenario",
+                "friction_disturbance", "--law", "fpt_svd", "--duration", str(duration),
+                "--out", str(out)] + (["--compose"] if compose else [])
+        launched = time.time()
+        proc = subprocess.run(args, capture_output=True, text=True, env=env(), timeout=600)
+        wall = time.time() - launched
+        if proc.returncode != 0:
+            raise RuntimeError(proc.stderr[-2000:])
+        log = (out / "logs" / ("graph.log" if compose else "plant.log")).read_text()
+    speed = float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
+    first = float(re.search(r"\[INFO\] \[([\d.]+)\] \[plant\]: plant: peers present", log)
+                  .group(1))
+    return speed, duration / wall, first - launched
 
 
 def main() -> None:
-    for executor in ("single", "events"):
-        limit_steps = round_trip_rate(executor)
-        limit = limit_steps * 1e-3  # simulated seconds per wall second at dt = 1 ms
-        pair = plant_and_controller_speed(executor)
-        speed = graph_speed(executor)
-        print(f"executor {executor:6s}: bare round trip {limit_steps:,.0f}/s = {limit:.2f}x real "
-              f"time at dt=1 ms; plant + controller alone {pair:.2f}x (ratio to the limit "
-              f"{pair / limit:.2f}); full graph with recording {speed:.2f}x real time; "
-              f"ratio to the limit {speed / limit:.2f} (target >= 0.75); "
-              f"ratio to 2x real time {speed / 2:.2f}")
+    limit_separate, limit_composed = bare(False), bare(True)
+    print(f"limits (bare graph, 7 topics, raw bytes, no work): {limit_separate:,.0f} steps/s "
+          f"as four processes = {limit_separate / 1000:.2f}x real time; {limit_composed:,.0f}"
+          f" steps/s composed = {limit_composed / 1000:.2f}x")
+    for compose in (False, True):
+        label = "composed " if compose else "separate "
+        speed, whole, startup = experiment(compose)
+        limit = (limit_composed if compose else limit_separate) / 1000
+        target, share, run_target = (5.0, 0.5, 3.0) if compose else (2.0, 0.8, 1.6)
+        print(f"{label}: full graph with recording {speed:.2f}x real time (ratio to {target:g}x"
+              f": {speed / target:.2f}; to the limit: {speed / limit:.2f}, target {share}); "
+              f"run_experiment.sh 20 s end to end {whole:.2f}x (ratio to {run_target}x: "
+              f"{whole / run_target:.2f}); start-up {startup:.2f} s (ratio to 2 s: "
+              f"{2 / startup:.2f})")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
-"""Realtime mode (1 kHz wall clock), 10 s: period statistics, the share of periods late by more
+"""Realtime mode (1 kHz wall clock), 20 s: period statistics, the share of periods late by more
 than 0.5 ms (target <= 1 %), and the share of periods whose command answered that period's
-state (target >= 99 %). Measured twice in this run: plant + controller alone, and the full
-recorded graph."""
+state (target >= 99 %), beside the idle machine's floor measured first, before any graph runs.
+Measured for plant + controller alone and for the full recorded graph (friction scenario), and
+FPT/SVD's settled RMS error in realtime against the same run in lockstep (target <= 2x)."""
 
 from __future__ import annotations
 
@@ -69,20 +70,39 @@ def plant_and_controller(law: str, duration: float) -> str:
     return plant.stdout + plant.stderr
 
 
-def main(duration: float = 10.0) -> None:
-    floor = machine_floor(duration)
-    print(f"machine floor: a bare 1 kHz sleep loop is late by > 0.5 ms in {floor:.2f} % of "
-          "its periods")
+def settled_rms(folder: Path):
+    from pkg_analysis.metrics import summarize
+    from pkg_analysis.run_data import run_data
+    from pkg_mcap.reader import read_bag
+
+    s = summarize(run_data(read_bag(folder)))
+    return [s[f"e_rms_settled.{j}"] for j in ("pendulum_1", "pendulum_2")]
+
+
+def main(duration: float = 20.0) -> None:
+    floor = machine_floor(duration)  # idle: before any graph is started
+    print(f"machine floor (idle, before the graphs): a bare 1 kHz sleep loop is late by "
+          f"> 0.5 ms in {floor:.2f} % of its periods")
     for law in ("slotine_li", "fpt_svd"):
         report(f"plant + {law} controller", plant_and_controller(law, duration), floor)
         with tempfile.TemporaryDirectory() as tmp:
-            result = run_experiment("friction", law, "realtime", duration, Path(tmp) / "run",
+            folder = Path(tmp) / "run"
+            result = run_experiment("friction", law, "realtime", duration, folder,
                                     log=lambda m: None)
-            log = (Path(tmp) / "run" / "logs" / "plant.log").read_text()
-        if result.code != 0:
-            print(f"full graph {law}: run failed ({result.failed})")
-            continue
-        report(f"full graph with recording, {law}", log, floor)
+            log = (folder / "logs" / "plant.log").read_text()
+            if result.code != 0:
+                print(f"full graph {law}: run failed ({result.failed})")
+                continue
+            report(f"full graph with recording, {law}", log, floor)
+            realtime = settled_rms(folder)
+            lockstep_folder = Path(tmp) / "lockstep"
+            run_experiment("friction", law, "lockstep", duration, lockstep_folder,
+                           log=lambda m: None, compose=True)
+            lockstep = settled_rms(lockstep_folder)
+        ratio = max(r / s for r, s in zip(realtime, lockstep))
+        print(f"  {law}: settled RMS e1,e2 realtime {realtime[0]:.3g}, {realtime[1]:.3g} rad; "
+              f"lockstep {lockstep[0]:.3g}, {lockstep[1]:.3g}; worst ratio {ratio:.2f} "
+              f"(target <= 2: ratio {2 / ratio:.2f})")
 
 
 if __name__ == "__main__":

@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Benchmarks (figures and ratios measured in one run; not tests). Run one graph at a time.
-# Usage: scripts/bench.sh [core|mcap|graph|realtime ...]   (default: all)
+# Usage: scripts/bench.sh [core|mcap|graph|realtime|sweep ...]   (default: all)
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 200) + 1 ))}"
-for name in "${@:-core mcap graph realtime}"; do
+for name in "${@:-core mcap graph realtime sweep}"; do
   for b in $name; do
     echo "== $b"
     python -m "benchmarks.bench_$b"

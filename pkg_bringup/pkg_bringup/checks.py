@@ -73,16 +73,17 @@ def _flatten(section: dict, prefix: str = "") -> dict:
     return out
 
 
-def _node_values(node: str, defaults: dict, file_values: dict, overrides: dict) -> dict:
+def _node_values(node: str, defaults: dict, file_values: dict, overrides: dict,
+                 label: str = "--param") -> dict:
     values = dict(defaults)
-    for source, given in (("the scenario file", file_values), ("--param", overrides)):
+    for source, given in (("the scenario file", file_values), (label, overrides)):
         for name, value in given.items():
             if name not in defaults:
                 near = difflib.get_close_matches(name, list(defaults), n=1, cutoff=0.6)
                 hint = f"; did you mean '{near[0]}'?" if near else ""
                 raise ExperimentError(node, f"'{name}' (from {source}) is not a parameter of "
                                       f"{node}{hint}")
-            if isinstance(value, str) and source == "--param":
+            if isinstance(value, str) and source == label:
                 value = yaml.safe_load(value) if value.strip() else value
             try:
                 values[name] = coerce(name, value, parameter_kind(defaults[name]))
@@ -105,7 +106,7 @@ def _nodes():
 
 
 def node_values(scenario: str, law: str, sync: str, duration: float, extra: dict,
-                adjust=None) -> dict:
+                adjust=None, label: str = "--param") -> dict:
     """node -> its parameter values (defaults, the scenario file, the run's own, ``extra``),
     each checked by the node's own ``configure``. ``adjust(values)`` may change them (the
     sweeps' derived knobs) before the check. Raises ExperimentError naming the node and the
@@ -118,7 +119,7 @@ def node_values(scenario: str, law: str, sync: str, duration: float, extra: dict
     fixed = {"plant": {"sync": sync, "duration": duration}, "controller": {"law": law},
              "disturbance": {"sync": sync}}
     values = {node: _node_values(node, defaults(), sections[node] | fixed[node],
-                                 extra.get(node, {}))
+                                 extra.get(node, {}), label)
               for node, (defaults, _) in _nodes().items()}
     if adjust is not None:
         adjust(values)

@@ -124,7 +124,7 @@ def point_values(spec: Spec, law: str, point: dict) -> dict:
             raise ExperimentError("sweep", f"--vary {name}: NODE must be plant, controller "
                                   "or disturbance")
     return node_values(spec.scenario, law, "lockstep", spec.duration, _extra(point),
-                       _adjuster(point))
+                       _adjuster(point), label="--vary")
 
 
 def run_point(spec: Spec, law: str, point: dict) -> dict:
@@ -199,7 +199,7 @@ def run_batch(spec_dict: dict, tasks: list) -> list:
 
 
 def _key(law: str, point: dict) -> str:
-    return json.dumps([law, sorted((k, repr(v)) for k, v in point.items())])
+    return json.dumps([law, sorted((k, repr(float(v))) for k, v in point.items())])
 
 
 def _batches(tasks: list, workers: int) -> list:
