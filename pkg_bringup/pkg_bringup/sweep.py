@@ -89,6 +89,7 @@ class Spec:
 def _adjuster(point: dict):
     def adjust(values: dict) -> None:
         for name, value in point.items():
+            value = float(value)
             node, _, param = name.partition(":")
             if name == "plant:friction_scale":
                 values["plant"]["friction"] = value > 0  # the knob also turns it on
@@ -112,7 +113,7 @@ def _extra(point: dict) -> dict:
         if name in KNOBS:
             continue
         node, _, param = name.partition(":")
-        extra.setdefault(node, {})[param] = value
+        extra.setdefault(node, {})[param] = float(value)
     return extra
 
 
@@ -203,8 +204,10 @@ def _key(law: str, point: dict) -> str:
 
 
 def _batches(tasks: list, workers: int) -> list:
-    """About four tasks per worker, so that task overhead stays small and the load even."""
-    size = max(1, math.ceil(len(tasks) / (4 * max(1, workers))))
+    """About eight tasks per worker: few enough that task overhead stays small, enough that
+    the last ones do not leave a core idle (with four, 400 points ran at 1.67x the serial loop
+    against the machine's 1.95x)."""
+    size = max(1, math.ceil(len(tasks) / (8 * max(1, workers))))
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 

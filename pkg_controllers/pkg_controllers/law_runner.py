@@ -11,7 +11,7 @@ zeros and the law restarts at the next state. Because the graph and the oracle b
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from pkg_plant.stepper import saturate
 
@@ -20,8 +20,7 @@ from .law import LawOutput
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class Answer:
+class Answer(NamedTuple):  # a NamedTuple: built every step, cheaper than a frozen dataclass
     stamp_ns: int  # the stamp of the state it answers
     effort: tuple  # Q_n after saturation [N·m, N·m, N]
     output: LawOutput  # everything else the law returned
@@ -32,6 +31,7 @@ class Answer:
 class LawRunner:
     def __init__(self, law, effort_limit: float = 1.0e5, nominal_dt: float = 0.001):
         self.law, self.effort_limit, self.nominal_dt = law, effort_limit, nominal_dt
+        self._observe = getattr(law, "observe_applied", None)
         self._pending = None  # (law, effort_limit, nominal_dt), taken at the next state
         self._needs_reset = True
         self.last: Answer | None = None
@@ -47,37 +47,37 @@ class LawRunner:
             self.counts["repeated"] += 1
             return Answer(stamp_ns, last.effort, last.output, repeated=True)
         t = stamp_ns / 1e9
-        notes = []
+        notes = ()
         if self._pending is not None:
             old = self.law.name
             (self.law, self.effort_limit, self.nominal_dt), self._pending = self._pending, None
+            self._observe = getattr(self.law, "observe_applied", None)
             self._needs_reset = True
-            notes.append(("info", f"controller: {old} -> {self.law.name} at t={t:.3f} s"))
+            notes += (("info", f"controller: {old} -> {self.law.name} at t={t:.3f} s"),)
         dt = self.nominal_dt
         if self._needs_reset or last is None:
             self.law.reset(t, q, qd)
             self._needs_reset = False
         elif stamp_ns <= last.stamp_ns:
-            notes.append(("warn", f"state stamp went back in time ({stamp_ns} ns); "
-                                  "restarting the law"))
+            notes += (("warn", f"state stamp went back in time ({stamp_ns} ns); "
+                               "restarting the law"),)
             self.law.reset(t, q, qd)
         else:
             dt = (stamp_ns - last.stamp_ns) / 1e9
-            observe = getattr(self.law, "observe_applied", None)
-            if applied is not None and observe is not None:
-                observe(applied)
+            if applied is not None and self._observe is not None:
+                self._observe(applied)
         out = self.law.update(t, dt, q, qd)
         effort, _ = saturate(out.effort, self.effort_limit)
         if not all(map(math.isfinite, effort)):
-            notes.append(("error", f"law {self.law.name} gave a non-finite command at "
-                                   f"t={t} s; sending zeros and restarting it"))
+            notes += (("error", f"law {self.law.name} gave a non-finite command at "
+                                f"t={t} s; sending zeros and restarting it"),)
             effort = ZERO3
             self._needs_reset = True
         if out.internals.get("out_of_region"):
             self.counts["out_of_region"] += 1
-            notes.append(("warn", f"{self.law.name} left its region of convergence at "
-                                  f"t={t:.3f} s ({self.counts['out_of_region']} steps so far); "
-                                  "iteration restarted, command clipped"))
+            notes += (("warn", f"{self.law.name} left its region of convergence at "
+                               f"t={t:.3f} s ({self.counts['out_of_region']} steps so far); "
+                               "iteration restarted, command clipped"),)
         self.counts["answered"] += 1
-        self.last = Answer(stamp_ns, effort, out, notes=tuple(notes))
+        self.last = Answer(stamp_ns, effort, out, False, notes)
         return self.last

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,8 +20,7 @@ from .run_settings import RunSettings
 from .stepper import ZERO3, PlantState, PlantStepper, saturate
 
 
-@dataclass(frozen=True)
-class Advance:
+class Advance(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
     """What one integration step produced, for the node to publish."""
 
     stamp_ns: int  # t_n, the stamp of the friction ground truth
