@@ -16,28 +16,40 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 
+class Spinner:
+    """An executor spun in a background thread; ``stop()`` joins it (idempotent)."""
+
+    def __init__(self, context, nodes):
+        self.context, self.nodes = context, nodes
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while not self._stop.is_set() and self.context.ok():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def stop(self):
+        """Stop spinning, as run_node does before the nodes' shutdown hooks: a hook then
+        never races a callback of its own node."""
+        self._stop.set()
+        self._thread.join(timeout=5)
+
+
 @contextmanager
 def spinning(context, *nodes):
-    """Spin ``nodes`` in a background thread; destroy them and join on exit."""
-    executor = SingleThreadedExecutor(context=context)
-    for node in nodes:
-        executor.add_node(node)
-    stop = threading.Event()
-
-    def spin():
-        while not stop.is_set() and context.ok():
-            executor.spin_once(timeout_sec=0.05)
-
-    thread = threading.Thread(target=spin, daemon=True)
-    thread.start()
+    """Spin ``nodes`` in a background thread; stop, destroy them and join on exit."""
+    spinner = Spinner(context, nodes)
     try:
-        yield executor
+        yield spinner
     finally:
-        stop.set()
-        thread.join(timeout=5)
+        spinner.stop()
         for node in nodes:
             node.destroy_node()
-        executor.shutdown(timeout_sec=1)
+        spinner.executor.shutdown(timeout_sec=1)
 
 
 def wait_until(predicate, timeout: float, what: str) -> None:
@@ -117,8 +129,9 @@ def record_lockstep_run(context, folder, law="slotine_li", duration=0.3, disturb
     plant = PlantNode(context=context, parameter_overrides=params(
         duration=duration, min_subscribers=2 + disturbance, use_disturbance=disturbance,
         **plant_params))
-    with spinning(context, recorder, plant, *peers):
+    with spinning(context, recorder, plant, *peers) as spinner:
         wait_until(plant.done.done, 120, "the plant to finish")
+        spinner.stop()  # then the hooks, in the scripts' order, as run_node runs them
         for node in (plant, *peers):
             node.shutdown_hook()
         recorder.shutdown_hook()

@@ -114,12 +114,13 @@ def test_topics_that_appear_later_are_picked_up(ros_context, tmp_path):
     recorder = RecorderNode(context=ros_context, parameter_overrides=params(
         output=str(tmp_path / "bag"), discovery_period=0.05))
     late = Node("late_talker", context=ros_context)
-    with spinning(ros_context, recorder, late):
+    with spinning(ros_context, recorder, late) as spinner:
         pub = late.create_publisher(String, "/appeared_later", graph_qos())
         wait_until(lambda: pub.get_subscription_count() >= 1, 30, "the recorder to subscribe")
         for i in range(20):
             pub.publish(String(data=f"hello {i}"))
         assert pub.wait_for_all_acked(Duration(seconds=10))
+        spinner.stop()  # as run_node: no callback runs while the hook closes the file
         recorder.shutdown_hook()
     bag = read_bag(tmp_path / "bag")
     series = bag["/appeared_later"]
