@@ -3,10 +3,11 @@
 ``mode:=timed`` (default, :class:`pkg_mcap.player.TimedPlayer`): every recorded message (of
 ``topics``) at its recorded time, scaled by ``rate``, from ``start_offset`` s into the bag;
 ``loop`` repeats; with ``publish_clock`` the recorded log time goes out on /clock (the bag's
-own /clock is then not replayed). Playback starts once discovery has settled: every topic has
-at least ``wait_for_subscribers`` matched subscribers (per topic) and the matched counts have
-not changed for ``discovery_settle`` s, or ``discovery_timeout`` s after start-up at the latest,
-so that a subscriber already running receives every message.
+own /clock is then not replayed). Playback starts once discovery has settled: at least one
+subscriber (and ``wait_for_subscribers`` per topic) is matched, every subscription the ROS
+graph knows on the topics is matched, and nothing changed for ``discovery_settle`` s; or
+``discovery_timeout`` s after start-up at the latest (so with no subscriber at all it plays
+after that wait). A subscriber already running receives every message.
 
 ``mode:=lockstep`` (:class:`pkg_mcap.regression.Regression`) is a regression test of a
 controller: each recorded /joint_states goes out alone, the node waits for the /joint_commands
@@ -98,15 +99,23 @@ class ReplayNode(Node):
                                f"{len(self.pubs)} topics from {v['bag']} at rate {v['rate']}")
 
     def _discovery_settled(self, now: float) -> bool:
-        pubs = [*self.pubs.values(), *([self.clock_pub] if self.clock_pub else [])]
-        counts = tuple(p.get_subscription_count() for p in pubs)
+        """Every subscription the ROS graph knows on our topics is matched, at least one is
+        (and ``wait_for_subscribers`` per topic), and nothing changed for discovery_settle;
+        or discovery_timeout has passed (then with whatever matched)."""
+        v = self.values
+        counts = tuple((p.get_subscription_count(), len(self.get_subscriptions_info_by_topic(
+            topic))) for topic, p in self.pubs.items())
         if counts != self._counts:
             self._counts, self._counts_since = counts, now
-        v = self.values
-        enough = all(c >= v["wait_for_subscribers"] for c in counts[:len(self.pubs)])
+        matched = [m for m, _ in counts]
+        complete = all(m >= known for m, known in counts) and any(matched)
+        enough = all(m >= v["wait_for_subscribers"] for m in matched)
         if now - self._created > v["discovery_timeout"]:
+            if not any(matched):
+                self.get_logger().warn(f"replay: no subscriber after {v['discovery_timeout']} s;"
+                                       " playing anyway")
             return enough or v["wait_for_subscribers"] == 0
-        return enough and now - self._counts_since >= v["discovery_settle"]
+        return complete and enough and now - self._counts_since >= v["discovery_settle"]
 
     def _tick(self) -> None:
         if self.done.done():

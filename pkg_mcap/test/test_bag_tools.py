@@ -178,10 +178,13 @@ def test_replay_loses_nothing_at_its_start(ros_context, tmp_path):
     writer.close()
     got = []
     listener = Node("listener", context=ros_context)
-    listener.create_subscription(JointState, "/joint_states", got.append, graph_qos())
+    # a history deep enough for the whole bag: under load a Python listener falls behind the
+    # replay's pace, and keep-last 1000 would then drop in the middle, which is not the start
+    listener.create_subscription(JointState, "/joint_states", got.append,
+                                 graph_qos(depth=10000))
     with spinning(ros_context, listener):
         replay = start_module("pkg_mcap.replay_node", "-p", f"bag:={folder}",
-                              "-p", "rate:=5.0")
+                              "-p", "rate:=2.0")
         try:
             assert replay.wait(timeout=120) == 0, replay.stderr.read()
         finally:
