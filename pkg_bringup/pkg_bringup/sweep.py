@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from pkg_analysis import metrics
+
 from .checks import ExperimentError, node_values, scenarios
 
 KNOBS = ("plant:friction_scale", "disturbance:amplitude_scale", "controller:model_scale")
@@ -130,7 +132,6 @@ def point_values(spec: Spec, law: str, point: dict) -> dict:
 
 def run_point(spec: Spec, law: str, point: dict) -> dict:
     """One closed loop, as the graph would run it; the metrics of its settled window."""
-    from pkg_analysis.metrics import settled_start
     from pkg_controllers.closed_loop import run_closed_loop
     from pkg_controllers.laws import configure as configure_controller
     from pkg_controllers.laws import make_law
@@ -150,7 +151,7 @@ def run_point(spec: Spec, law: str, point: dict) -> dict:
                              make_law(configure_controller(controller)), initial,
                              settings.duration, settings.dt, disturbance,
                              effort_limit=controller["effort_limit"], settings=settings)
-    return metrics_row(result, spec, settled_start(result.t, spec.settle))
+    return metrics_row(result, spec, metrics.settled_start(result.t, spec.settle))
 
 
 def metrics_row(result, spec: Spec, start: float) -> dict:
@@ -166,12 +167,13 @@ def metrics_row(result, spec: Spec, start: float) -> dict:
     if len(too_far):
         diverged_at = float(result.t[too_far[0]]) if diverged_at is None else \
             min(diverged_at, float(result.t[too_far[0]]))
-    e = error[window & finite]
-    q = result.effort[window]
+    tracking = metrics.tracking(result.t[window], error[window])  # the report's own figures
+    effort = metrics.effort(result.effort[window])
     for k in range(3):
-        row[f"rms_{k + 1}"] = float(np.sqrt(np.mean(e[:, k] ** 2))) if len(e) else math.nan
-        row[f"max_abs_{k + 1}"] = float(np.abs(e[:, k]).max()) if len(e) else math.nan
-        row[f"tv_{k + 1}"] = float(np.abs(np.diff(q[:, k])).sum()) if len(q) > 1 else math.nan
+        row[f"rms_{k + 1}"] = float(tracking["rms"][k])
+        row[f"max_abs_{k + 1}"] = float(tracking["max_abs"][k])
+        row[f"tv_{k + 1}"] = float(effort["total_variation"][k]) if window.sum() > 1 \
+            else math.nan
     row["diverged"] = diverged_at is not None
     row["diverged_at"] = diverged_at
     for k in range(3):

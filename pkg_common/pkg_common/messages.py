@@ -41,16 +41,17 @@ def joint_state(stamp_ns: int, names, position=(), velocity=(), effort=()) -> Jo
     return msg
 
 
-def check_joint_values(names, arrays: dict, expected=JOINT_NAMES):
-    """``arrays`` (field -> values) as tuples of floats, or the reason they are refused.
+def check_joint_message(msg: JointState, fields: tuple[str, ...], expected=JOINT_NAMES):
+    """The named fields of ``msg`` as tuples of floats, or the reason the message is refused.
 
     Returns ``(values, None)`` or ``(None, reason)``. The joint names must be exactly
     ``expected`` in that order: a reordered message is refused rather than silently permuted.
     """
-    if tuple(names) != tuple(expected):
-        return None, f"joint names {list(names)} (expected {list(expected)})"
+    if tuple(msg.name) != tuple(expected):
+        return None, f"joint names {list(msg.name)} (expected {list(expected)})"
     values = []
-    for field, data in arrays.items():
+    for field in fields:
+        data = getattr(msg, field)
         if len(data) != len(expected):
             return None, f"{field} has {len(data)} values (expected {len(expected)})"
         data = tuple(float(v) for v in data)
@@ -58,8 +59,3 @@ def check_joint_values(names, arrays: dict, expected=JOINT_NAMES):
             return None, f"{field} is not finite: {list(data)}"
         values.append(data)
     return tuple(values), None
-
-
-def check_joint_message(msg: JointState, fields: tuple[str, ...], names=JOINT_NAMES):
-    """The named fields of a JointState message, checked as :func:`check_joint_values`."""
-    return check_joint_values(msg.name, {f: getattr(msg, f) for f in fields}, names)

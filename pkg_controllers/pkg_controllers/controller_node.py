@@ -8,7 +8,7 @@ and takes effect at the next state, the (new) law restarting from the current st
 
 from __future__ import annotations
 
-from pkg_common.messages import check_joint_message, graph_qos
+from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import INTERNALS, JOINT_COMMANDS, JOINT_NAMES, JOINT_STATES, REFERENCE
 from pkg_common.parameters import accept, declare, refuse
 from pkg_common.runner import EXIT_OK, run_node
@@ -37,8 +37,8 @@ def decode_state(data: bytes):
     if reason is not None:
         return None, None, None, None, reason
     applied, _ = check_joint_message(msg, ("effort",))
-    stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-    return stamp, values[0], values[1], applied[0] if applied else None, None
+    return stamp_to_ns(msg.header.stamp), values[0], values[1], \
+        applied[0] if applied else None, None
 
 
 class ControllerNode(Node):

@@ -48,6 +48,8 @@ class _Topic:
     count: int = 0
     first_log: int | None = None
     last_log: int | None = None
+    first_publish: int | None = None  # publish time: the header stamp, as recorded
+    last_publish: int | None = None
 
 
 @dataclass
@@ -90,6 +92,11 @@ def scan(path, keep_messages: bool = False) -> Scan:
                         topic.first_log = log_time
                     if topic.last_log is None or log_time > topic.last_log:
                         topic.last_log = log_time
+                    publish = record[3]
+                    if topic.first_publish is None or publish < topic.first_publish:
+                        topic.first_publish = publish
+                    if topic.last_publish is None or publish > topic.last_publish:
+                        topic.last_publish = publish
                     if keep_messages:
                         out.messages.append(record)
                 elif isinstance(record, Schema):
@@ -143,15 +150,12 @@ def _size(n: int) -> str:
 
 
 def info(path) -> str:
-    s = scan(path, keep_messages=True)
-    stamps = defaultdict(list)
-    for channel_id, _, _, publish, _ in s.messages:
-        stamps[channel_id].append(publish)
+    s = scan(path)  # counts and time ranges only: no message is kept
     logs = [t for topic in s.topics.values() for t in (topic.first_log, topic.last_log)
             if t is not None]
     start, end = (min(logs), max(logs)) if logs else (None, None)
-    published = [t for cid, values in stamps.items() if _has_header(s.topics[cid].schema)
-                 for t in values]
+    published = [t for topic in s.topics.values() if _has_header(topic.schema)
+                 for t in (topic.first_publish, topic.last_publish) if t is not None]
     lines = [f"Files:             {s.file.name}",
              f"Bag size:          {_size(s.file.stat().st_size)}",
              "Storage id:        mcap",
@@ -165,10 +169,9 @@ def info(path) -> str:
                                       f"TRUNCATED ({s.problem}): {s.count} readable messages; "
                                       "scripts/bag.sh reindex makes it a valid bag"),
              "Topic information (rate from the messages' stamps):"]
-    for channel_id, topic in sorted(s.topics.items(), key=lambda kv: kv[1].channel.topic):
-        times = stamps.get(channel_id, [])  # publish time: the header stamp, as recorded
-        span = (max(times) - min(times)) / 1e9 if len(times) > 1 else 0.0
-        rate = f"{(len(times) - 1) / span:.1f} Hz" if span > 0 else "–"
+    for topic in sorted(s.topics.values(), key=lambda t: t.channel.topic):
+        span = (topic.last_publish - topic.first_publish) / 1e9 if topic.count > 1 else 0.0
+        rate = f"{(topic.count - 1) / span:.1f} Hz" if span > 0 else "–"
         kind = topic.schema.name if topic.schema else "?"
         lines.append(f"  Topic: {topic.channel.topic} | Type: {kind} | Count: {topic.count} | "
                      f"Rate: {rate} | QoS: {_qos_text(topic.channel)} | "

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import struct
 
+from pkg_common.wire import header_stamp_ns
+
 _U32 = struct.Struct("<I")
 _TIME = struct.Struct("<iI")
 
@@ -22,10 +24,13 @@ def _check_header(data: bytes) -> None:
 
 
 def stamp_ns(data: bytes) -> int:
-    """The header stamp [ns] of a message whose first field is std_msgs/Header (or Time)."""
+    """The header stamp [ns] of a message whose first field is std_msgs/Header (or Time);
+    CdrError when ``data`` is not little-endian CDR or too short."""
     _check_header(data)
-    sec, nanosec = _TIME.unpack_from(data, 4)
-    return sec * 1_000_000_000 + nanosec
+    try:
+        return header_stamp_ns(data)
+    except struct.error as err:
+        raise CdrError(f"too short for a stamp: {err}") from None
 
 
 def decode_joint_state(data: bytes):

@@ -11,7 +11,7 @@ import sys
 import threading
 import time
 
-from pkg_common.messages import check_joint_message, graph_qos
+from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import (
     CLOCK,
     DISTURBANCE,
@@ -49,7 +49,7 @@ def decode_effort(data: bytes):
     values, reason = check_joint_message(msg, ("effort",))
     if reason is not None:
         return None, None, reason
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, values[0], None
+    return stamp_to_ns(msg.header.stamp), values[0], None
 
 
 class PlantNode(Node):
