@@ -9,7 +9,9 @@ that leaves the plant's bounds ends the run early: ``failure`` says why.
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
+from itertools import chain
 from typing import Callable
 
 import numpy as np
@@ -76,9 +78,23 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
         if progress is not None and (n + 1) % 1000 == 0:
             progress(n + 1, steps)
     count = len(internals_rows)
-    arrays = {k: np.array(v, dtype=float).reshape(count, 3) for k, v in rows.items()}
-    names = dict.fromkeys(name for row in internals_rows for name in row)  # ordered union
-    internals = {name: np.array([row.get(name, np.nan) for row in internals_rows], dtype=float)
-                 for name in names}
-    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=internals,
-                      failure=failure, **arrays)
+    arrays = {k: np.fromiter(chain.from_iterable(v), dtype=float, count=3 * count)
+              .reshape(count, 3) for k, v in rows.items()}  # half np.array's time
+    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9,
+                      internals=_internals_table(internals_rows), failure=failure, **arrays)
+
+
+def _internals_table(rows: list) -> dict:
+    """name -> (N,) array over the rows' dicts; NaN where a row lacks a name."""
+    names = tuple(rows[0]) if rows else ()
+    if names and set(map(len, rows)) == {len(names)}:  # the usual case: one set of names
+        getter = operator.itemgetter(*names)
+        try:
+            table = np.array([getter(row) for row in rows], dtype=float).reshape(len(rows), -1)
+            columns = table.T.copy()  # each name its own contiguous row
+            return {name: columns[k] for k, name in enumerate(names)}
+        except KeyError:
+            pass
+    names = dict.fromkeys(name for row in rows for name in row)  # ordered union
+    return {name: np.array([row.get(name, np.nan) for row in rows], dtype=float)
+            for name in names}

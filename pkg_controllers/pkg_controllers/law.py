@@ -6,14 +6,12 @@ A law is a plain object: time and the period are arguments (as in ros2_control's
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class LawOutput:
+class LawOutput(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
     effort: tuple | np.ndarray  # Q_n, generalized forces [N·m, N·m, N]
     q_nominal: tuple  # q^N(t_n)
     qd_nominal: tuple  # q̇^N(t_n)

@@ -50,6 +50,9 @@ class SvdGrid:
             self._align_grid(n)
         count = len(self.points)  # rows [U (9) | D (3) | V (9)]: one product blends all three
         self._stacked = np.hstack([self.u.reshape(count, 9), self.d, self.v.reshape(count, 9)])
+        self._nodes = tuple(float(a) for a in grid)
+        # [q1 node][q2 node, factors] for the two-stage blend of ``blend_flat``
+        self._by_q1 = self._stacked.reshape(n, n * 21)
 
     def _align_grid(self, n: int) -> None:
         start = int(np.argmin(np.sum(self.points**2, axis=1)))  # the point nearest (0, 0)
@@ -65,20 +68,38 @@ class SvdGrid:
                     done.add(j)
                     queue.append(j)
 
+    def _axis_weights(self, value: float) -> tuple[list, float]:
+        """exp(-width (value - node)²) over one axis's nodes, and their sum. Far from every
+        node they underflow; shifting by the nearest node's distance keeps the ratios and
+        makes the largest weight 1, so the product of two sums stays a normal float."""
+        width = self.width
+        w = [math.exp(-width * (value - node) ** 2) for node in self._nodes]
+        total = sum(w)
+        if not total > 1e-150:
+            nearest = min((value - node) ** 2 for node in self._nodes)
+            w = [math.exp(-width * ((value - node) ** 2 - nearest)) for node in self._nodes]
+            total = sum(w)
+        return w, total
+
     def weights(self, q1: float, q2: float) -> np.ndarray:
-        dist2 = (q1 - self.points[:, 0]) ** 2 + (q2 - self.points[:, 1]) ** 2
-        w = np.exp(-self.width * dist2)
-        total = w.sum()
-        if not total > 0:  # far from every grid point all weights underflow: shift them
-            w = np.exp(-self.width * (dist2 - dist2.min()))
-            total = w.sum()
-        return w / total
+        """The normalised d_ij. They factor, exp(-w(Δ1² + Δ2²)) = exp(-wΔ1²) exp(-wΔ2²), and
+        the shift of each factor cancels in the normalisation."""
+        (w1, total1), (w2, total2) = self._axis_weights(q1), self._axis_weights(q2)
+        return np.outer(w1, w2).ravel() / (total1 * total2)
 
     def blend(self, q1: float, q2: float):
         """(U, D, V) at (q1, q2): the weighted averages of the grid's aligned factors."""
-        mixed = self.weights(q1, q2) @ self._stacked  # one product for U, D and V
+        mixed = np.array(self.blend_flat(q1, q2))
         return mixed[:9].reshape(3, 3), mixed[9:12], mixed[12:].reshape(3, 3)
 
     def blend_flat(self, q1: float, q2: float) -> list:
-        """U (row-major), D, V (row-major) at (q1, q2) as one flat list of 21 floats."""
-        return (self.weights(q1, q2) @ self._stacked).tolist()
+        """U (row-major), D, V (row-major) at (q1, q2) as one flat list of 21 floats:
+        Σ_i Σ_j d_ij [U|D|V]_ij, summed over q1's nodes first, then q2's.
+
+        Per FPT/SVD step: 2 x 5 math.exp and two small products take about a third of the
+        time of numpy's exp over the 25 points and one (25,)@(25, 21) product (10.9 µs on
+        this machine; numpy's per-call cost dominates on arrays this small; bench_core)."""
+        (w1, total1), (w2, total2) = self._axis_weights(q1), self._axis_weights(q2)
+        scale = 1.0 / (total1 * total2)
+        by_q2 = np.dot(w1, self._by_q1).reshape(len(w2), 21)
+        return np.dot([w * scale for w in w2], by_q2).tolist()

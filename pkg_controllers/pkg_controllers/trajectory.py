@@ -29,10 +29,10 @@ class NominalTrajectory:
 
     def sample(self, t: float):
         """(q^N, q̇^N, q̈^N) at time t [s], each a tuple of three floats."""
-        q, qd, qdd = [], [], []
-        for c, a, w, ph in zip(self.offset, self.amplitude, self.omega, self.phase):
-            s, co = math.sin(w * t + ph), math.cos(w * t + ph)
-            q.append(c + a * s)
-            qd.append(a * w * co)
-            qdd.append(-a * w * w * s)
-        return tuple(q), tuple(qd), tuple(qdd)
+        (c1, c2, c3), (a1, a2, a3) = self.offset, self.amplitude  # unrolled: called every step
+        (w1, w2, w3), (p1, p2, p3) = self.omega, self.phase
+        s1, s2, s3 = math.sin(w1 * t + p1), math.sin(w2 * t + p2), math.sin(w3 * t + p3)
+        k1, k2, k3 = math.cos(w1 * t + p1), math.cos(w2 * t + p2), math.cos(w3 * t + p3)
+        return ((c1 + a1 * s1, c2 + a2 * s2, c3 + a3 * s3),
+                (a1 * w1 * k1, a2 * w2 * k2, a3 * w3 * k3),
+                (-a1 * w1 * w1 * s1, -a2 * w2 * w2 * s2, -a3 * w3 * w3 * s3))

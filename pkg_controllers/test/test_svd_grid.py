@@ -40,3 +40,18 @@ def test_weights_are_normalised_and_peak_at_grid_points():
     w = grid.weights(np.pi / 2, 0.0)
     assert abs(w.sum() - 1.0) < 1e-12
     assert np.allclose(grid.points[np.argmax(w)], (np.pi / 2, 0.0))
+
+
+def test_blend_is_the_papers_weighted_sum():
+    """Section 3's d_ij over the 25 points, normalised, times each point's factors; the grid
+    sums the separable weights axis by axis, which must give the same numbers."""
+    grid = SvdGrid(ROUGH_MODEL)
+    rng = np.random.default_rng(7)
+    for q1, q2 in [*rng.uniform(-4, 4, size=(50, 2)), (0.0, 0.0), (np.pi, -np.pi)]:
+        d = np.exp(-4.0 * ((q1 - grid.points[:, 0]) ** 2 + (q2 - grid.points[:, 1]) ** 2))
+        d /= d.sum()
+        u, s, v = grid.blend(q1, q2)
+        np.testing.assert_allclose(u, np.einsum("i,ijk->jk", d, grid.u), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(s, d @ grid.d, rtol=1e-13)
+        np.testing.assert_allclose(v, np.einsum("i,ijk->jk", d, grid.v), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(grid.weights(q1, q2), d, rtol=1e-12, atol=1e-300)

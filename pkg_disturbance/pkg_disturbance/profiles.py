@@ -76,6 +76,14 @@ def _windowed(config: DisturbanceConfig, f: Profile) -> Profile:
 
 def _sines(amplitude, omega, phase) -> Profile:
     a, w, p = (np.reshape(np.asarray(v, dtype=float), (-1, 3)) for v in (amplitude, omega, phase))
+    if len(a) == 1:  # one sinusoid per axle (sine, DESIGN's multisine): math.sin takes 0.7 µs
+        (a1, a2, a3), (w1, w2, w3), (p1, p2, p3) = a[0].tolist(), w[0].tolist(), p[0].tolist()
+
+        def one(t: float) -> tuple:  # against 6.9 µs for numpy's calls on (1, 3) arrays
+            return (a1 * math.sin(w1 * t + p1), a2 * math.sin(w2 * t + p2),
+                    a3 * math.sin(w3 * t + p3))
+
+        return one
 
     def f(t: float) -> tuple:
         return tuple(float(v) for v in (a * np.sin(w * t + p)).sum(axis=0))

@@ -94,8 +94,11 @@ class PlantRun:
         stamp, bristle = self.t_ns, self.state.bristle_state
         result = self.stepper.step(self.state, self.drive, disturbance, s.dt)
         nxt = result.state
-        if not all(map(math.isfinite, nxt.q + nxt.qd + nxt.bristle_state)) or \
-                max(map(abs, nxt.qd)) > s.max_velocity or max(map(abs, nxt.q)) > s.max_position:
+        (q1, q2, q3), (v1, v2, v3), (z1, z2, z3) = nxt.q, nxt.qd, nxt.bristle_state
+        qmax, vmax = s.max_position, s.max_velocity  # finite: these also refuse NaN and Inf
+        if not (abs(q1) <= qmax and abs(q2) <= qmax and abs(q3) <= qmax and abs(v1) <= vmax
+                and abs(v2) <= vmax and abs(v3) <= vmax and math.isfinite(z1)
+                and math.isfinite(z2) and math.isfinite(z3)):
             return Advance(stamp, bristle, result.friction, True, (
                 f"state left its bounds after step {self.step} (t={self.step * s.dt:.3f} s): "
                 f"q={list(nxt.q)}, qd={list(nxt.qd)}, z={list(nxt.bristle_state)}; bounds "

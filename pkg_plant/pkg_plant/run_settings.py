@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from pkg_common.validation import (
     ParameterError,
@@ -50,11 +51,11 @@ class RunSettings:
             raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
         return self
 
-    @property
+    @cached_property  # read every step; the settings are frozen
     def dt_ns(self) -> int:
         return round(self.dt * 1e9)
 
-    @property
+    @cached_property
     def total_states(self) -> int:
         """States to publish (duration/dt); 0 = unbounded."""
         return round(self.duration / self.dt)

@@ -11,6 +11,7 @@ environments do). No rclpy here.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pkg_common.validation import require_vector
@@ -43,8 +44,7 @@ class PlantState:
         return np.array([self.q, self.qd, self.bristle_state])
 
 
-@dataclass(frozen=True)
-class StepResult:
+class StepResult(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
     state: PlantState  # the state at t_{n+1}
     friction: tuple[float, float, float]  # F_n, the LuGre forces that acted over the step
     acceleration: tuple[float, float, float]  # q̈_n
@@ -55,20 +55,16 @@ class PlantStepper:
 
     def __init__(self, config: PlantConfig):
         self.config = config.validate()
+        self._axles = self.config.friction if self.config.friction_enabled else None
 
     def friction_at(self, state: PlantState):
         """(F_n, ż_n) per axle at the state; zeros when friction is disabled."""
-        if not self.config.friction_enabled:
+        if self._axles is None:
             return ZERO3, ZERO3
-        rates = tuple(
-            bristle_rate(v, z, axle)
-            for v, z, axle in zip(state.qd, state.bristle_state, self.config.friction)
-        )
-        forces = tuple(
-            friction_force(v, z, zd, axle)
-            for v, z, zd, axle in zip(state.qd, state.bristle_state, rates, self.config.friction)
-        )
-        return forces, rates
+        (v1, v2, v3), (z1, z2, z3), (a1, a2, a3) = state.qd, state.bristle_state, self._axles
+        r1, r2, r3 = bristle_rate(v1, z1, a1), bristle_rate(v2, z2, a2), bristle_rate(v3, z3, a3)
+        return (friction_force(v1, z1, r1, a1), friction_force(v2, z2, r2, a2),
+                friction_force(v3, z3, r3, a3)), (r1, r2, r3)
 
     def step(self, state: PlantState, drive, disturbance, dt: float) -> StepResult:
         """One step of length ``dt`` [s] under the drive forces Q_n and disturbance Q^dist_n."""
