@@ -90,7 +90,9 @@ def _internals_table(rows: list) -> dict:
     if names and set(map(len, rows)) == {len(names)}:  # the usual case: one set of names
         getter = operator.itemgetter(*names)
         try:
-            table = np.array([getter(row) for row in rows], dtype=float).reshape(len(rows), -1)
+            table = np.fromiter(chain.from_iterable(map(getter, rows)) if len(names) > 1
+                                else map(getter, rows), dtype=float,
+                                count=len(rows) * len(names)).reshape(len(rows), -1)
             columns = table.T.copy()  # each name its own contiguous row
             return {name: columns[k] for k, name in enumerate(names)}
         except KeyError:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
 from pkg_common.validation import require_choice, require_positive, require_vector
 from pkg_plant.params import MODELS, PlantParams
 
@@ -65,22 +64,22 @@ class SlotineLi:
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         cfg, lam, kd = self.config, self.config.gains.Lambda, self.config.gains.kd
         qn, qdn, qddn = cfg.trajectory.sample(t)
-        e = [q[i] - qn[i] for i in range(3)]
-        ed = [qd[i] - qdn[i] for i in range(3)]
-        s = [ed[i] + lam * e[i] for i in range(3)]
-        v = [qdn[i] - lam * e[i] for i in range(3)]
-        vd = [qddn[i] - lam * ed[i] for i in range(3)]
+        e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]  # unrolled: called every step
+        ed1, ed2, ed3 = qd[0] - qdn[0], qd[1] - qdn[1], qd[2] - qdn[2]
+        s = (ed1 + lam * e1, ed2 + lam * e2, ed3 + lam * e3)  # S = ė + Λe
+        v = (qdn[0] - lam * e1, qdn[1] - lam * e2, qdn[2] - lam * e3)  # v = q̇^N - Λe
+        vd = (qddn[0] - lam * ed1, qddn[1] - lam * ed2, qddn[2] - lam * ed3)
         y11, y22, y31, y32, y33 = model.regressor_entries(q, qd, v, vd, cfg.estimate,
                                                           cfg.variant)
         p1, p2, p3 = self.p_hat
-        effort = np.array([y11 * p1 - kd * s[0], y22 * p2 - kd * s[1],
-                           y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2]])  # eq (3)
+        effort = (y11 * p1 - kd * s[0], y22 * p2 - kd * s[1],
+                  y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2])  # eq (3)
         internals = {"p_hat_1": p1, "p_hat_2": p2, "p_hat_3": p3,
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
         if cfg.adapt:
             ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])  # Yᵀ S
             self.p_hat = self.adapted(self.p_hat, ys, s, dt)
-        return LawOutput(effort, qn, qdn, np.array(vd), internals)
+        return LawOutput(effort, qn, qdn, vd, internals)
 
     def adapted(self, p_hat, ys, s, dt: float):
         """p̂_{n+1} from dp̂/dt = -G⁻¹ Yᵀ S (explicit Euler); the robust variants override it."""

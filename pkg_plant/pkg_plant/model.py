@@ -24,19 +24,15 @@ from .params import MODELS, PlantParams
 
 def _inertia_entries(q, p: PlantParams):
     """The non-zero entries (H11, H22, H13, H23, H33) of H(q), eq (10)."""
-    return (
-        p.m1 * p.L1 * p.L1,
-        p.m2 * p.L2 * p.L2,
-        -p.m1 * p.L1 * math.sin(q[0]),
-        -p.m2 * p.L2 * math.sin(q[1]),
-        p.M + p.m1 + p.m2,
-    )
+    k = p.products
+    return k.h11, k.h22, k.neg_m1_l1 * math.sin(q[0]), k.neg_m2_l2 * math.sin(q[1]), k.total_mass
 
 
 def _coriolis_entries(q, qd, p: PlantParams, model: str):
     """The non-zero entries (C11, C13, C22, C23, C31, C32) of C(q, q̇)."""
-    a1 = -p.m1 * p.L1 * math.cos(q[0])  # ∂H13/∂q1
-    a2 = -p.m2 * p.L2 * math.cos(q[1])  # ∂H23/∂q2
+    k = p.products
+    a1 = k.neg_m1_l1 * math.cos(q[0])  # ∂H13/∂q1
+    a2 = k.neg_m2_l2 * math.cos(q[1])  # ∂H23/∂q2
     if model == "paper":  # eq (10) rows 1-2, split as in eq (14)
         c11, c13 = 0.5 * a1 * qd[2], 0.5 * a1 * qd[0]
         c22, c23 = 0.5 * a2 * qd[2], 0.5 * a2 * qd[1]
@@ -49,7 +45,8 @@ def _coriolis_entries(q, qd, p: PlantParams, model: str):
 
 def _gravity_entries(q, p: PlantParams):
     """g(q) of eq (10): the potential is V = -Σ m_i g L_i sin q_i."""
-    return (-p.m1 * p.g * p.L1 * math.cos(q[0]), -p.m2 * p.g * p.L2 * math.cos(q[1]), 0.0)
+    k = p.products
+    return (k.neg_m1_g_l1 * math.cos(q[0]), k.neg_m2_g_l2 * math.cos(q[1]), 0.0)
 
 
 def inertia(q, p: PlantParams) -> np.ndarray:

@@ -7,6 +7,8 @@ the parameter, its value and what is allowed. Nodes run it at start-up and on ev
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
+from typing import NamedTuple
 
 from pkg_common.names import JOINT_NAMES
 from pkg_common.validation import (
@@ -19,6 +21,16 @@ from pkg_common.validation import (
 MODELS = ("paper", "lagrangian")
 
 
+class PlantProducts(NamedTuple):
+    h11: float  # m1 L1² [kg·m²]
+    h22: float  # m2 L2² [kg·m²]
+    neg_m1_l1: float  # -m1 L1 [kg·m]
+    neg_m2_l2: float  # -m2 L2 [kg·m]
+    total_mass: float  # M + m1 + m2 [kg]
+    neg_m1_g_l1: float  # -m1 g L1 [N·m]
+    neg_m2_g_l2: float  # -m2 g L2 [N·m]
+
+
 @dataclass(frozen=True)
 class PlantParams:
     """Inertia and geometry of the cart + double pendulum (section 4)."""
@@ -29,6 +41,13 @@ class PlantParams:
     L1: float = 2.0  # first arm length [m]
     L2: float = 3.0  # second arm length [m]
     g: float = 9.1  # gravitational acceleration [m/s^2], as in the paper
+
+    @cached_property  # the dynamics read these every step; the struct is frozen
+    def products(self) -> PlantProducts:
+        """The parameter products of eq (10), computed once, in the order eq (10) uses."""
+        m1, m2, L1, L2, g = self.m1, self.m2, self.L1, self.L2, self.g
+        return PlantProducts(m1 * L1 * L1, m2 * L2 * L2, -m1 * L1, -m2 * L2,
+                             self.M + m1 + m2, -m1 * g * L1, -m2 * g * L2)
 
     def validate(self, prefix: str = "") -> PlantParams:
         for name in ("M", "m1", "m2", "L1", "L2"):

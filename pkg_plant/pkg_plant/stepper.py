@@ -10,7 +10,6 @@ environments do). No rclpy here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
@@ -23,8 +22,7 @@ from .params import PlantConfig
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-@dataclass(frozen=True)
-class PlantState:
+class PlantState(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
     """State of the plant at one instant, in the joint order of ``JOINT_NAMES``."""
 
     q: tuple[float, float, float]  # positions [rad, rad, m]
