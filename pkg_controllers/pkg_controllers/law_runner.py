@@ -67,8 +67,9 @@ class LawRunner:
             if applied is not None and self._observe is not None:
                 self._observe(applied)
         out = self.law.update(t, dt, q, qd)
-        effort, _ = saturate(out.effort, self.effort_limit)
-        if not all(map(math.isfinite, effort)):
+        if all(map(math.isfinite, out.effort)):  # checked first: clipping turns NaN into -limit
+            effort, _ = saturate(out.effort, self.effort_limit)
+        else:
             notes += (("error", f"law {self.law.name} gave a non-finite command at "
                                 f"t={t} s; sending zeros and restarting it"),)
             effort = ZERO3
