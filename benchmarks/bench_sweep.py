@@ -1,11 +1,20 @@
 """Sweep speed: 400 points x 20 s on this machine's cores through a Dask LocalCluster (its
 start-up included), against the serial in-process loop measured in the same run. Targets:
-<= 90 s, and >= 1.8x the serial rate. Also the peak memory of a worker process."""
+<= 90 s, and >= 1.8x the serial rate.
+
+Memory (target: a 10,000-point sweep fits in 1 GiB): the peak resident memory of the whole
+process tree (this process with the client and scheduler, nannies, workers), sampled every
+0.1 s, during the 400-point sweep of 20 s points (what one point's trajectory costs a worker)
+and during a 10,000-point sweep of 0.05 s points (what the number of points costs: futures,
+rows, points.jsonl; a worker keeps no trajectory between points). ``--no-memory`` skips the
+second."""
 
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -15,6 +24,54 @@ from pkg_bringup.sweep import Axis, Spec, grid, run_point, run_sweep
 
 def _point(args):
     return run_point(*args)
+
+
+class PeakMemory:
+    """Peak summed RSS of this process and all its descendants, sampled in a thread."""
+
+    def __init__(self, period: float = 0.1):
+        import psutil
+
+        self.me, self.period, self.peak = psutil.Process(), period, 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        import psutil
+
+        while not self._stop.is_set():
+            total = 0
+            for proc in [self.me, *self.me.children(recursive=True)]:
+                try:
+                    total += proc.memory_info().rss
+                except psutil.Error:
+                    pass  # ended between listing and reading
+            self.peak = max(self.peak, total)
+            self._stop.wait(self.period)
+
+    def __enter__(self) -> PeakMemory:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+def memory_of_many_points(count: int = 10_000) -> None:
+    side = int(round(count ** 0.5 / 2 ** 0.5))  # two laws x side x side ~ count points
+    spec = Spec(("fpt_svd", "slotine_li"),
+                (Axis("controller:model_scale", tuple(np.linspace(0.5, 1.5, side))),
+                 Axis("plant:friction_scale", tuple(np.linspace(0.0, 2.0, side)))),
+                "friction_disturbance", 0.05, 0.0, 1.0)
+    total = 2 * side * side
+    with tempfile.TemporaryDirectory() as tmp, PeakMemory() as peak:
+        t0 = time.perf_counter()
+        run_sweep(spec, Path(tmp) / "sw", log=lambda m: None)
+        wall = time.perf_counter() - t0
+    print(f"memory: {total:,} points (0.05 s each) in {wall:.0f} s, peak RSS of the whole "
+          f"process tree {peak.peak / 2**20:,.0f} MiB (ratio to 1 GiB: "
+          f"{2**30 / peak.peak:.2f})")
 
 
 def main(points: int = 400, serial_points: int = 20) -> None:
@@ -41,14 +98,17 @@ def main(points: int = 400, serial_points: int = 20) -> None:
     parallel_rate = len(sample) * cores / (time.perf_counter() - t0)
     print(f"plain process pool on {cores} cores (no Dask): {parallel_rate:.2f} points/s = "
           f"{parallel_rate / serial_rate:.2f}x the serial loop: this machine's parallel limit")
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, PeakMemory() as peak:
         t0 = time.perf_counter()
         run_sweep(spec, Path(tmp) / "sw", log=lambda m: None)
         wall = time.perf_counter() - t0
     rate = points / wall
     print(f"dask LocalCluster: {points} points x 20 s in {wall:.1f} s, start-up included "
           f"(ratio to 90 s: {90 / wall:.2f}); {rate:.2f} points/s = {rate / serial_rate:.2f}x "
-          f"the serial loop (target >= 1.8: ratio {rate / serial_rate / 1.8:.2f})")
+          f"the serial loop (target >= 1.8: ratio {rate / serial_rate / 1.8:.2f}); peak RSS "
+          f"of the process tree {peak.peak / 2**20:,.0f} MiB")
+    if "--no-memory" not in sys.argv:
+        memory_of_many_points()
 
 
 if __name__ == "__main__":

@@ -206,10 +206,11 @@ def _key(law: str, point: dict) -> str:
 
 
 def _batches(tasks: list, workers: int) -> list:
-    """About eight tasks per worker: few enough that task overhead stays small, enough that
-    the last ones do not leave a core idle (with four, 400 points ran at 1.67x the serial loop
-    against the machine's 1.95x)."""
-    size = max(1, math.ceil(len(tasks) / (8 * max(1, workers))))
+    """Tasks of a few points (a point takes 0.3-0.7 s): Dask's cost per task is milliseconds,
+    and small tasks at the end keep both cores busy. About 32 tasks per worker, at most 16
+    points each (with 8 tasks per worker, 400 points ran at 1.71x the serial loop against
+    the machine's 1.92x: the last, long batches left a core idle)."""
+    size = min(16, max(1, math.ceil(len(tasks) / (32 * max(1, workers)))))
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
