@@ -74,15 +74,21 @@ def memory_of_many_points(count: int = 10_000) -> None:
           f"{2**30 / peak.peak:.2f})")
 
 
-def main(points: int = 400, serial_points: int = 20) -> None:
+def main(points: int = 400, serial_points: int = 30) -> None:
     spec = Spec(("fpt_svd", "slotine_li"),
                 (Axis("controller:model_scale", tuple(np.linspace(0.3, 1.5, points // 20))),
                  Axis("plant:friction_scale", tuple(np.linspace(0.0, 2.0, 10)))),
                 "friction_disturbance", 20.0, 5.0, 1.0)
     tasks = [(law, p) for law in spec.laws for p in grid(spec.axes)]
     assert len(tasks) == points, len(tasks)
-    sample = tasks[::len(tasks) // serial_points]  # spread over the grid: diverging points end
-    t0 = time.perf_counter()                         # early, so the first ones are not typical
+    # a seeded random sample, as many points of each law: a stride through the grid picks one
+    # friction value only (a stride of 20 over the 10 friction values took frictionless
+    # points only, the cheapest, and made Dask look slower than it is)
+    rng, per_law = np.random.default_rng(0), len(tasks) // len(spec.laws)
+    sample = [tasks[k * per_law + int(i)] for k in range(len(spec.laws))
+              for i in sorted(rng.choice(per_law, serial_points // len(spec.laws),
+                                         replace=False))]
+    t0 = time.perf_counter()
     for law, point in sample:
         run_point(spec, law, point)
     serial_rate = len(sample) / (time.perf_counter() - t0)

@@ -245,8 +245,20 @@ def _client(scheduler: str | None, workers: int):
         except (OSError, TimeoutError) as err:
             raise ExperimentError("sweep", f"--scheduler {scheduler}: no Dask scheduler "
                                   f"answers ({type(err).__name__}: {err})") from None
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=40)
+    import dask
+
+    # Quieter workers for long CPU-bound tasks: 400 points x 20 s took 133 s with Dask's
+    # defaults, 125 s without the worker's 10 ms profiler, and 114 s when the monitors also
+    # poll less often and glibc keeps its own malloc trim threshold (Dask sets 64 KiB), against
+    # 105 s for a plain process pool on the same batches (one sequence on this machine).
+    environ = {k: v for k, v in dask.config.get("distributed.nanny.pre-spawn-environ").items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with dask.config.set({"distributed.worker.profile.enabled": False,
+                          "distributed.admin.system-monitor.interval": "2s",
+                          "distributed.worker.memory.monitor-interval": "1s",
+                          "distributed.nanny.pre-spawn-environ": environ}):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
     return Client(cluster), cluster
 
 
