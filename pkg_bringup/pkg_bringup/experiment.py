@@ -25,6 +25,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -62,11 +63,15 @@ class Node:
         text = self.log.read_text(errors="replace").splitlines() if self.log.exists() else []
         return "\n".join("    " + line for line in text[-lines:])
 
+    def interrupt(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+
     def stop(self, timeout: float) -> int | None:
         if self.proc is None:
             return None
         if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
+            self.interrupt()
             try:
                 self.proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
@@ -168,7 +173,10 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
         failed, code = "interrupted", getattr(err, "code", 130)
         log("experiment: interrupted; stopping the nodes and closing the bag")
     finally:
-        for node in reversed(nodes[:-1]):  # disturbance, controller, then the recorder last
+        publishers = [n for n in nodes[:-1] if n.name != "recorder"]
+        for node in publishers:  # controller and disturbance together (each waits for the
+            node.interrupt()     # recorder's acknowledgements), then the recorder last
+        for node in [*publishers, *(n for n in nodes[:-1] if n.name == "recorder")]:
             node.stop(timeout=20)
         plant.stop(timeout=10)
         for sig, handler in previous.items():
@@ -201,9 +209,21 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
+def _preload_analysis() -> None:
+    """Import the analysis while the graph runs (0.4 s of imports off the end of the run)."""
+    try:
+        import pkg_analysis.analyze  # noqa: F401
+    except Exception:  # noqa: BLE001 - the import at the end reports any real problem
+        pass
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     out = args.out or Path("runs") / f"{args.scenario}-{args.law}"
+    # after the nodes' own start-up, which it would slow down
+    preload = threading.Timer(1.5, _preload_analysis)
+    preload.daemon = True
+    preload.start()
     try:
         extra = parse_overrides(args.param)
         result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
