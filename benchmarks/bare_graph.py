@@ -5,7 +5,9 @@ handshake, with pre-serialized bytes and raw subscriptions, and no work at all.
 
 ROLE is plant, controller, disturbance or recorder; several roles run composed in one process
 on one executor (as ``run_experiment.sh --compose`` runs the graph). The plant prints
-``steps/s N`` at the end.
+``steps/s N`` at the end. ROLE ``echo`` is a controller that does nothing but answer each
+state with a zero command carrying the state's stamp: beside the real plant node in realtime
+it gives the floor of "answered in their period" (``benchmarks.bench_realtime``).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pkg_common.names import (
     REFERENCE,
 )
 from pkg_common.runner import run_nodes
-from pkg_common.wire import JointStateWire, encode_clock
+from pkg_common.wire import JointStateWire, encode_clock, header_stamp_ns
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -97,6 +99,20 @@ class BareController(Node):
         internals.publish(INTERNAL_VALUES)
 
 
+class EchoController(Node):
+    NODE_NAME = "controller"
+
+    def __init__(self, **kwargs):
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.wire = JointStateWire(JOINT_NAMES, 0, 0, 3)
+        self.pub = self.create_publisher(JointState, JOINT_COMMANDS,
+                                         graph_qos(transient_local=True))
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, graph_qos(), raw=True)
+
+    def on_state(self, data):
+        self.pub.publish(self.wire.encode(header_stamp_ns(data), (), (), (0.0, 0.0, 0.0)))
+
+
 class BareDisturbance(Node):
     NODE_NAME = "disturbance"
 
@@ -127,12 +143,12 @@ class BareRecorder(Node):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("roles", nargs="+", choices=("plant", "controller", "disturbance",
-                                                      "recorder"))
+                                                      "recorder", "echo"))
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--peers", type=int, default=3, help="subscribers the plant waits for")
     args = parser.parse_args(argv)
     classes = {"controller": BareController, "disturbance": BareDisturbance,
-               "recorder": BareRecorder}
+               "recorder": BareRecorder, "echo": EchoController}
     factories = []
     for role in args.roles:
         if role == "plant":

@@ -56,9 +56,12 @@ def report(label: str, log: str, floor: float) -> None:
 
 
 def plant_and_controller(law: str, duration: float) -> str:
+    """The plant node in realtime with a controller node; law ``echo``: the bare echo of
+    ``benchmarks.bare_graph`` (raw bytes, no work), the floor of the round trip."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    controller = subprocess.Popen([sys.executable, "-m", "pkg_controllers.controller_node",
-                                   "--ros-args", "-p", f"law:={law}"], env=env,
+    command = ["benchmarks.bare_graph", "echo"] if law == "echo" else [
+        "pkg_controllers.controller_node", "--ros-args", "-p", f"law:={law}"]
+    controller = subprocess.Popen([sys.executable, "-m", *command], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         plant = subprocess.run([sys.executable, "-m", "pkg_plant.plant_node", "--ros-args",
@@ -83,6 +86,8 @@ def main(duration: float = 20.0) -> None:
     floor = machine_floor(duration)  # idle: before any graph is started
     print(f"machine floor (idle, before the graphs): a bare 1 kHz sleep loop is late by "
           f"> 0.5 ms in {floor:.2f} % of its periods")
+    report("floor of the round trip: plant + a bare echo controller (raw bytes, no work)",
+           plant_and_controller("echo", duration), floor)
     for law in ("slotine_li", "fpt_svd"):
         report(f"plant + {law} controller", plant_and_controller(law, duration), floor)
         with tempfile.TemporaryDirectory() as tmp:
