@@ -10,6 +10,7 @@ that leaves the plant's bounds ends the run early: ``failure`` says why.
 from __future__ import annotations
 
 import operator
+from array import array
 from dataclasses import dataclass
 from itertools import chain
 from typing import Callable
@@ -52,11 +53,15 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
     steps = round(duration / dt)
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")
-    rows = {k: [] for k in keys}  # lists of tuples: cheaper per step than array writes
+    # Flat C arrays of doubles: the step's tuples are freed at once and their memory reused.
+    # Lists of 20,000 tuples kept every step's objects alive: that made a 20 s FPT/SVD point
+    # about 20 % slower (new memory each step), and np.array of them took 2.7 ms per series.
+    rows = {k: array("d") for k in keys}
     add_q, add_qd, add_drive, add_dist, add_f, add_z, add_qn, add_qdn = (
-        rows[k].append for k in keys)
-    internals_rows = []
+        rows[k].extend for k in keys)
+    internals = _InternalsRecorder()
     failure = None
+    count = 0
     for n in range(steps):
         t_ns = plant.t_ns
         state = plant.state
@@ -71,17 +76,52 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
         add_z(out.bristle_state)
         add_qn(answer.output.q_nominal)
         add_qdn(answer.output.qd_nominal)
-        internals_rows.append(answer.output.internals)
+        internals.add(answer.output.internals)
+        count += 1
         if out.failure is not None:
             failure = out.failure
             break
         if progress is not None and (n + 1) % 1000 == 0:
             progress(n + 1, steps)
-    count = len(internals_rows)
-    arrays = {k: np.fromiter(chain.from_iterable(v), dtype=float, count=3 * count)
-              .reshape(count, 3) for k, v in rows.items()}  # half np.array's time
-    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9,
-                      internals=_internals_table(internals_rows), failure=failure, **arrays)
+    arrays = {}
+    for k, values in rows.items():
+        if len(values) != 3 * count:
+            raise ValueError(f"closed loop: {k} does not have 3 values per step")
+        arrays[k] = np.frombuffer(values, dtype=float).reshape(count, 3)
+    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=internals.table(),
+                      failure=failure, **arrays)
+
+
+class _InternalsRecorder:
+    """The laws' internals per step: one flat array while every step has the same names in
+    the same order (the usual case), dicts from the first step that does not."""
+
+    def __init__(self):
+        self.names: tuple | None = None
+        self.values = array("d")
+        self.rows: list | None = None  # the fallback
+
+    def add(self, internals: dict) -> None:
+        if self.rows is not None:
+            self.rows.append(internals)
+        elif self.names is None:
+            self.names = tuple(internals)
+            self.values.extend(internals.values())
+        elif tuple(internals) == self.names:
+            self.values.extend(internals.values())
+        else:
+            k = len(self.names)
+            self.rows = [dict(zip(self.names, self.values[i:i + k]))
+                         for i in range(0, len(self.values), k)]
+            self.rows.append(internals)
+
+    def table(self) -> dict:
+        if self.rows is not None:
+            return _internals_table(self.rows)
+        if not self.names:
+            return {}
+        columns = np.frombuffer(self.values, dtype=float).reshape(-1, len(self.names)).T.copy()
+        return {name: columns[k] for k, name in enumerate(self.names)}
 
 
 def _internals_table(rows: list) -> dict:
