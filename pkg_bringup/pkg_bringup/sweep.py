@@ -257,8 +257,10 @@ def _client(scheduler: str | None, workers: int):
                           "distributed.admin.system-monitor.interval": "2s",
                           "distributed.worker.memory.monitor-interval": "1s",
                           "distributed.nanny.pre-spawn-environ": environ}):
+        # silence_logs=CRITICAL: a worker's heartbeat racing the cluster's close logged a
+        # traceback after a finished sweep; a task's own failure still reaches us via its future
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+                               dashboard_address=None, silence_logs=50)
     return Client(cluster), cluster
 
 
