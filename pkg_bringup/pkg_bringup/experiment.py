@@ -173,10 +173,11 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
         failed, code = "interrupted", getattr(err, "code", 130)
         log("experiment: interrupted; stopping the nodes and closing the bag")
     finally:
-        publishers = [n for n in nodes[:-1] if n.name != "recorder"]
-        for node in publishers:  # controller and disturbance together (each waits for the
-            node.interrupt()     # recorder's acknowledgements), then the recorder last
-        for node in [*publishers, *(n for n in nodes[:-1] if n.name == "recorder")]:
+        peers = sorted(nodes[:-1], key=lambda n: n.name == "recorder")  # the recorder last
+        for node in peers:
+            if node.name != "recorder":  # together: each waits for the recorder's acks
+                node.interrupt()
+        for node in peers:
             node.stop(timeout=20)
         plant.stop(timeout=10)
         for sig, handler in previous.items():

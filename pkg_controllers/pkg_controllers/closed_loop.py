@@ -9,10 +9,8 @@ that leaves the plant's bounds ends the run early: ``failure`` says why.
 
 from __future__ import annotations
 
-import operator
 from array import array
 from dataclasses import dataclass
-from itertools import chain
 from typing import Callable
 
 import numpy as np
@@ -55,7 +53,7 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
             "qd_nominal")
     # Flat C arrays of doubles: the step's tuples are freed at once and their memory reused.
     # Lists of 20,000 tuples kept every step's objects alive: that made a 20 s FPT/SVD point
-    # about 20 % slower (new memory each step), and np.array of them took 2.7 ms per series.
+    # 10-20 % slower (new memory each step), and np.array of them took 2.7 ms per series.
     rows = {k: array("d") for k in keys}
     add_q, add_qd, add_drive, add_dist, add_f, add_z, add_qn, add_qdn = (
         rows[k].extend for k in keys)
@@ -125,18 +123,8 @@ class _InternalsRecorder:
 
 
 def _internals_table(rows: list) -> dict:
-    """name -> (N,) array over the rows' dicts; NaN where a row lacks a name."""
-    names = tuple(rows[0]) if rows else ()
-    if names and set(map(len, rows)) == {len(names)}:  # the usual case: one set of names
-        getter = operator.itemgetter(*names)
-        try:
-            table = np.fromiter(chain.from_iterable(map(getter, rows)) if len(names) > 1
-                                else map(getter, rows), dtype=float,
-                                count=len(rows) * len(names)).reshape(len(rows), -1)
-            columns = table.T.copy()  # each name its own contiguous row
-            return {name: columns[k] for k, name in enumerate(names)}
-        except KeyError:
-            pass
-    names = dict.fromkeys(name for row in rows for name in row)  # ordered union
+    """name -> (N,) array over the rows' dicts (their ordered union); NaN where a row lacks
+    a name."""
+    names = dict.fromkeys(name for row in rows for name in row)
     return {name: np.array([row.get(name, np.nan) for row in rows], dtype=float)
             for name in names}

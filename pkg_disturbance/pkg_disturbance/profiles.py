@@ -76,7 +76,7 @@ def _windowed(config: DisturbanceConfig, f: Profile) -> Profile:
 
 def _sines(amplitude, omega, phase) -> Profile:
     a, w, p = (np.reshape(np.asarray(v, dtype=float), (-1, 3)) for v in (amplitude, omega, phase))
-    if len(a) == 1:  # one sinusoid per axle (sine, DESIGN's multisine): math.sin takes 0.7 µs
+    if len(a) == 1:  # one sinusoid per axle (sine, DESIGN's multisine): math.sin takes 0.4 µs
         (a1, a2, a3), (w1, w2, w3), (p1, p2, p3) = a[0].tolist(), w[0].tolist(), p[0].tolist()
 
         def one(t: float) -> tuple:  # against 6.9 µs for numpy's calls on (1, 3) arrays
