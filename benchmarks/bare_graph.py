@@ -7,7 +7,8 @@ ROLE is plant, controller, disturbance or recorder; several roles run composed i
 on one executor (as ``run_experiment.sh --compose`` runs the graph). The plant prints
 ``steps/s N`` at the end. ROLE ``echo`` is a controller that does nothing but answer each
 state with a zero command carrying the state's stamp: beside the real plant node in realtime
-it gives the floor of "answered in their period" (``benchmarks.bench_realtime``).
+it gives the floor of "answered in their period" (``benchmarks.bench_realtime``). A recorder
+in its own process runs under SCHED_BATCH, as ``recorder_node`` does.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from pkg_common.names import (
     JOINT_STATES,
     REFERENCE,
 )
-from pkg_common.runner import run_nodes
+from pkg_common.runner import batch_scheduling, run_nodes
 from pkg_common.wire import JointStateWire, encode_clock, header_stamp_ns
 from rclpy.node import Node
 from rclpy.task import Future
@@ -156,6 +157,13 @@ def main(argv=None) -> int:
                 return BarePlant(steps, peers, context=context)
             plant.NODE_NAME = "plant"
             factories.append(plant)
+        elif role == "recorder" and args.roles == ["recorder"]:
+            def recorder(context):  # in its own process, as recorder_node runs it
+                node = BareRecorder(context=context)
+                batch_scheduling()
+                return node
+            recorder.NODE_NAME = "recorder"
+            factories.append(recorder)
         else:
             factories.append(classes[role])
     return run_nodes(factories, args=[])

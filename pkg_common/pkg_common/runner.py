@@ -41,6 +41,23 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
+def batch_scheduling() -> str | None:
+    """Put every thread of this process under SCHED_BATCH (Linux); None, or why not.
+
+    A SCHED_BATCH thread keeps its fair share of the CPU but does not preempt the running
+    thread when a message wakes it. For a recorder beside a lockstep graph on two cores that
+    keeps its seven wake-ups a step off the plant's and controller's round trip: +6.6 % steps/s
+    (mean of six interleaved 10 s runs), and nothing lost with both cores loaded by other
+    processes. nice 19 gained more but starved the recorder then (two thirds of the messages
+    lost). Threads created later inherit the policy from their creator."""
+    try:
+        for tid in os.listdir("/proc/self/task"):
+            os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
+    except (AttributeError, OSError) as err:  # not Linux, or a thread that just ended
+        return str(err) or type(err).__name__
+    return None
+
+
 def _node_name(factory) -> str:
     return getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
 

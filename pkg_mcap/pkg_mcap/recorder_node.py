@@ -5,7 +5,9 @@ subscribed as their publishers appear, with the durability they offer. The lab's
 offer transient-local (keep-last 1000), so what they sent while matching was still under way
 is delivered too: nothing is missed at the start of a run. Chunks are closed every
 ``flush_period`` of wall time, so a killed recorder keeps all but the last second.
-SIGINT/SIGTERM finish the file properly.
+SIGINT/SIGTERM finish the file properly. In a process of its own the recorder runs under
+SCHED_BATCH (``batch_scheduling``, :func:`pkg_common.runner.batch_scheduling`): it observes
+the graph and should not slow the lockstep round trip down.
 
 log_time is the time of receipt: the node's ROS clock, or with ``sim_clock:=true`` the newest
 simulated time the recorded messages themselves carry (the /clock stamps and header stamps it
@@ -23,7 +25,7 @@ from pathlib import Path
 from pkg_common.messages import graph_qos
 from pkg_common.names import CLOCK
 from pkg_common.parameters import declare, refuse
-from pkg_common.runner import run_node
+from pkg_common.runner import batch_scheduling, run_node
 from pkg_common.validation import ParameterError
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -50,7 +52,7 @@ class RecorderNode(Node):
         v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
                            "flush_period": 1.0, "discovery_period": 0.05,
                            "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
-                           "drain_period": 0.02},
+                           "drain_period": 0.02, "batch_scheduling": True},
                     lambda params: refuse("recorder parameters are fixed; restart to change"))
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:
@@ -77,6 +79,7 @@ class RecorderNode(Node):
         # instead cost an extra take per message, ~8 % of a composed lockstep run.
         self.create_timer(v["drain_period"], self.drain, clock=wall)
         self._discover()
+        self.batch_scheduling = v["batch_scheduling"]
         self.get_logger().info(f"recorder: writing {self.bag.folder}")
 
     def _subscribe(self, topic: str, type_name: str, offered: list) -> None:
@@ -158,8 +161,21 @@ class RecorderNode(Node):
                                f"shutdown); messages per topic: {counts}")
 
 
+def own_process(context) -> RecorderNode:
+    """The recorder as the only node of its process: SCHED_BATCH unless told otherwise."""
+    node = RecorderNode(context=context)
+    if node.batch_scheduling:
+        problem = batch_scheduling()
+        if problem is not None:
+            node.get_logger().warn(f"recorder: keeps the default scheduling ({problem})")
+    return node
+
+
+own_process.NODE_NAME = RecorderNode.NODE_NAME
+
+
 def main(args=None):
-    raise SystemExit(run_node(RecorderNode, args))
+    raise SystemExit(run_node(own_process, args))
 
 
 if __name__ == "__main__":

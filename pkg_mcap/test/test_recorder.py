@@ -1,5 +1,6 @@
 """recorder_node: nothing lost in lockstep; independent reader; SIGINT and SIGKILL."""
 
+import os
 import signal
 
 import numpy as np
@@ -139,3 +140,35 @@ def test_chunks_are_zstd_compressed_by_default(ros_context, tmp_path):
     with open(next((tmp_path / "run").glob("*.mcap")), "rb") as f:
         chunks = make_reader(f).get_summary().chunk_indexes
     assert chunks and all(c.compression == "zstd" for c in chunks)
+
+
+def _policies(pid: int) -> set:
+    policies = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            policies.add(os.sched_getscheduler(int(tid)))
+        except OSError:  # a thread that just ended
+            pass
+    return policies
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_own_process_recorder_threads_are_batch_scheduled(ros_context, tmp_path, enabled):
+    """Every thread (rclpy's, Fast DDS's and those started later) under SCHED_BATCH, or all
+    under the default policy when ``batch_scheduling:=false``; recording works either way."""
+    folder = tmp_path / "bag"
+    proc = start_recorder(folder, "-p", f"batch_scheduling:={str(enabled).lower()}")
+    talker = Talker(ros_context)
+    try:
+        with spinning(ros_context, talker):
+            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
+            talker.send(100)
+            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
+            policies = _policies(proc.pid)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, proc.stderr.read()
+    assert policies == ({os.SCHED_BATCH} if enabled else {os.SCHED_OTHER})
+    assert len(read_bag(folder)["/joint_states"]) == 100
