@@ -45,16 +45,20 @@ class BarePlant(Node):
 
     def __init__(self, steps: int, peers: int, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self.steps, self.peers, self.step, self.pending = steps, peers, 0, 0
+        self.steps, self.peers, self.step = steps, peers, 0
         self.done, self.started = Future(), None
         out = graph_qos(transient_local=True)
         self.pub_state = self.create_publisher(JointState, JOINT_STATES, out)
         self.pub_clock = self.create_publisher(Clock, CLOCK, out)
         self.pub_friction = self.create_publisher(JointState, FRICTION, out)
-        self.need = 2 if peers >= 3 else 1  # command, and disturbance when it runs
-        self.create_subscription(JointState, JOINT_COMMANDS, self.on_input, graph_qos(),
+        # As the plant node: step n needs command n and the disturbance for t_n, which came
+        # with the answer to state n-1 (the first state is answered twice).
+        self.disturbed = peers >= 3
+        self.command, self.disturbances = False, 0
+        self.create_subscription(JointState, JOINT_COMMANDS, self.on_command, graph_qos(),
                                  raw=True)
-        self.create_subscription(JointState, DISTURBANCE, self.on_input, graph_qos(), raw=True)
+        self.create_subscription(JointState, DISTURBANCE, self.on_disturbance, graph_qos(),
+                                 raw=True)
         self.create_timer(0.05, self.on_timer)
 
     def on_timer(self):
@@ -66,13 +70,20 @@ class BarePlant(Node):
         self.pub_state.publish(FULL)
         self.pub_clock.publish(encode_clock(self.step))
 
-    def on_input(self, data):
-        if self.started is None:
+    def on_command(self, data):
+        if self.started is not None:
+            self.command = True
+            self.try_step()
+
+    def on_disturbance(self, data):
+        if self.started is not None:
+            self.disturbances += 1
+            self.try_step()
+
+    def try_step(self):
+        if not self.command or (self.disturbed and self.disturbances <= self.step):
             return
-        self.pending += 1
-        if self.pending < self.need:
-            return
-        self.pending = 0
+        self.command = False
         self.step += 1
         if self.step >= self.steps:
             rate = self.steps / (time.perf_counter() - self.started)
@@ -120,8 +131,14 @@ class BareDisturbance(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
         self.pub = self.create_publisher(JointState, DISTURBANCE, graph_qos(transient_local=True))
-        self.create_subscription(JointState, JOINT_STATES, lambda d: self.pub.publish(EFFORT),
-                                 graph_qos(), raw=True)
+        self.first = True
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, graph_qos(), raw=True)
+
+    def on_state(self, data):
+        if self.first:  # its own, as the disturbance node answers the first state
+            self.first = False
+            self.pub.publish(EFFORT)
+        self.pub.publish(EFFORT)  # the next step's
 
 
 class BareRecorder(Node):

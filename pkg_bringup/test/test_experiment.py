@@ -46,9 +46,11 @@ def test_end_to_end_run_leaves_bag_logs_and_metrics(two_runs):
     assert "| run | law |" in procs[0].stdout and "fpt_svd" in procs[0].stdout
     bag = read_bag(base / "run1")
     assert not bag.truncated
-    for topic in ("/joint_states", "/joint_commands", "/disturbance", "/plant/friction",
+    for topic in ("/joint_states", "/joint_commands", "/plant/friction",
                   "/controller/internals"):
         assert len(bag[topic]) == 1000, (topic, bag.counts())
+    # one per step, sent a step early: t_0 ... t_1000 (the last for the step after the run)
+    assert len(bag["/disturbance"]) == 1001, bag.counts()
     for node in ("plant", "controller", "disturbance", "recorder"):
         assert (base / "run1" / "logs" / f"{node}.log").stat().st_size > 0
 

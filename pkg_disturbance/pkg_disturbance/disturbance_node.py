@@ -1,7 +1,11 @@
 """disturbance_node: external generalized forces for the plant (``/disturbance``).
 
-``sync:=lockstep`` (default): answers every ``/joint_states`` with ``/disturbance`` stamped the
-same. ``sync:=realtime``: publishes for each ``/clock`` tick of the plant.
+``sync:=lockstep`` (default): answers every ``/joint_states`` with the ``/disturbance`` for the
+plant's next step, t_n + dt (dt learnt from the stamps of two states; the profile is a pure
+function of t, so the values are the same whenever they are computed). The plant then has it
+before the command for that step arrives, and waits on the controller alone. A state that was
+not answered ahead of time (the first two, a re-sent one) gets its own disturbance first.
+``sync:=realtime``: publishes for each ``/clock`` tick of the plant.
 """
 
 from __future__ import annotations
@@ -55,26 +59,47 @@ class DisturbanceNode(Node):
         self.profile = make_profile(self.config, np.random.default_rng(self.config.seed),
                                     replay)
         self.published = 0
+        self._last_state: int | None = None  # lockstep: the stamp of the newest state seen
+        self._sent_ahead: int | None = None  # and the stamp answered ahead of time
         self.pub = self.create_publisher(JointState, DISTURBANCE, graph_qos(transient_local=True))
         # Only the stamp of what arrives matters: raw bytes, never a message object.
         if self._values["sync"] == "lockstep":
-            self.create_subscription(JointState, JOINT_STATES, self._on_tick, graph_qos(),
+            self.create_subscription(JointState, JOINT_STATES, self._on_state, graph_qos(),
                                      raw=True)
         else:
             self.create_subscription(Clock, CLOCK, self._on_tick, 10, raw=True)
         self.get_logger().info(f"disturbance: profile={self.config.profile} "
                                f"sync={self._values['sync']}")
 
-    def _on_tick(self, data: bytes) -> None:
-        """A state (lockstep) or a clock tick (realtime): the disturbance for its stamp."""
+    def _stamp(self, data: bytes) -> int | None:
         try:
-            stamp_ns = header_stamp_ns(data)
+            return header_stamp_ns(data)
         except Exception:  # noqa: BLE001 (struct.error: a message too short to hold a stamp)
             self.get_logger().warn("refused a message too short to hold a stamp",
                                    throttle_duration_sec=1.0)
-            return
+            return None
+
+    def _publish(self, stamp_ns: int) -> None:
         self.pub.publish(DISTURBANCE_WIRE.encode(stamp_ns, (), (), self.profile(stamp_ns / 1e9)))
         self.published += 1
+
+    def _on_tick(self, data: bytes) -> None:
+        """Realtime: a clock tick, answered with the disturbance for its stamp."""
+        stamp_ns = self._stamp(data)
+        if stamp_ns is not None:
+            self._publish(stamp_ns)
+
+    def _on_state(self, data: bytes) -> None:
+        """Lockstep: state n; its own disturbance unless already sent, then t_n + dt's."""
+        stamp_ns, last = self._stamp(data), self._last_state
+        if stamp_ns is None:
+            return
+        if stamp_ns != self._sent_ahead or stamp_ns == last:  # not sent yet, or re-sent
+            self._publish(stamp_ns)
+        if last is not None and stamp_ns > last:
+            self._sent_ahead = 2 * stamp_ns - last  # t_n + dt
+            self._publish(self._sent_ahead)
+        self._last_state = stamp_ns
 
     def shutdown_hook(self) -> None:
         self.pub.wait_for_all_acked(Duration(seconds=2))

@@ -1,4 +1,5 @@
-"""disturbance_node: one answer per state with the state's stamp; bad parameters exit 2."""
+"""disturbance_node: in lockstep each state answered with the next step's disturbance (the
+first ones with their own too); realtime follows /clock; bad parameters exit 2."""
 
 import math
 
@@ -6,13 +7,15 @@ import pytest
 from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_disturbance.disturbance_node import DisturbanceNode
 from pkg_disturbance.profiles import DisturbanceConfig, make_profile
-from pkg_plant.plant_node import PlantNode
+from pkg_plant.plant_node import STATE_WIRE, PlantNode
 from rclpy.parameter import Parameter
 from rostest_util import Responder, run_module, spinning, wait_until
 from sensor_msgs.msg import JointState
 
 
-def test_lockstep_one_answer_per_state_with_its_stamp(ros_context):
+def test_lockstep_disturbances_cover_every_step_once_with_the_profiles_values(ros_context):
+    """The plant runs its 200 steps on them (it waits for t_n's); each stamp t_0 ... t_200
+    is sent once, the last one for the step after the final state."""
     plant = PlantNode(context=ros_context, parameter_overrides=[
         Parameter("duration", value=0.2), Parameter("use_disturbance", value=True),
         Parameter("min_subscribers", value=2)])
@@ -23,14 +26,17 @@ def test_lockstep_one_answer_per_state_with_its_stamp(ros_context):
                                   graph_qos(transient_local=True))
     with spinning(ros_context, plant, dist, responder):
         wait_until(plant.done.done, 60, "the plant to finish")
-        wait_until(lambda: len(seen) >= 200, 5, "all disturbances")
-    assert plant.done.result() == 0
+        wait_until(lambda: len(seen) >= 201, 5, "all disturbances")
+    assert plant.done.result() == 0 and plant.plant.step == 200
     stamps = [stamp_to_ns(m.header.stamp) for m in seen]
-    assert stamps == [stamp_to_ns(m.header.stamp) for m in responder.states]
-    t = stamps[-1] / 1e9
-    assert list(seen[-1].effort) == pytest.approx([90 * math.sin(2.1 * t),
-                                                   120 * math.sin(1.7 * t + 1),
-                                                   150 * math.sin(1.3 * t + 2)])
+    states = [stamp_to_ns(m.header.stamp) for m in responder.states]
+    assert states == [n * 1_000_000 for n in range(200)]
+    assert stamps == states + [200 * 1_000_000]
+    for m, stamp in zip(seen, stamps):
+        t = stamp / 1e9
+        assert list(m.effort) == pytest.approx([90 * math.sin(2.1 * t),
+                                                120 * math.sin(1.7 * t + 1),
+                                                150 * math.sin(1.3 * t + 2)], abs=1e-12)
 
 
 @pytest.mark.parametrize("arg, name", [
@@ -87,3 +93,16 @@ def test_replay_profile_reproduces_a_recorded_disturbance(tmp_path):
     for n in (0, 1, 17, 499):
         assert replay(n * 1e-3) == noise(n * 1e-3)
     assert replay(0.0175) == noise(0.017)  # held until the next recorded stamp
+
+
+def test_lockstep_rule_own_stamp_when_not_sent_ahead_and_for_a_resent_state(ros_context):
+    """States t_0, t_1, t_2, t_2 again (re-sent), t_3: t_0 and t_1 answered for themselves,
+    t_1 also with t_2's (dt learnt from the two stamps), the re-sent t_2 with its own again."""
+    node = DisturbanceNode(context=ros_context)
+    published = []
+    node._publish = published.append
+    ms = 1_000_000
+    for stamp in (0, ms, 2 * ms, 2 * ms, 3 * ms):
+        node._on_state(STATE_WIRE.encode(stamp, (0.0,) * 3, (0.0,) * 3, (0.0,) * 3))
+    node.destroy_node()
+    assert published == [0, ms, 2 * ms, 3 * ms, 2 * ms, 4 * ms]

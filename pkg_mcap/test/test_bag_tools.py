@@ -76,11 +76,13 @@ def test_info_of_a_complete_bag(graph_bag):
     proc = bag_tool("info", graph_bag)
     assert proc.returncode == 0, proc.stderr
     text = proc.stdout
-    assert "State:             complete" in text and "Messages:          3500" in text
+    # 7 x 500, and the disturbance for t = 0.5 s, sent with the answer to the last state
+    assert "State:             complete" in text and "Messages:          3501" in text
     line = next(x for x in text.splitlines() if "Topic: /joint_states " in x)
     assert "sensor_msgs/msg/JointState" in line and "Count: 500" in line
     assert "Rate: 1000.0 Hz" in line and "reliable, transient_local" in line
-    assert "End (stamps):      0.499000000 s" in text
+    assert "Count: 501" in next(x for x in text.splitlines() if "Topic: /disturbance " in x)
+    assert "End (stamps):      0.500000000 s" in text
 
 
 def test_killed_recording_info_reindex_and_independent_readers(ros_context, tmp_path):

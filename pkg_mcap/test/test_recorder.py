@@ -24,13 +24,13 @@ def test_lockstep_run_loses_nothing_and_rosbags_agrees(ros_context, tmp_path):
                                                            duration=0.4, disturbance=True)
     bag = read_bag(folder)
     assert not bag.truncated
-    counts = bag.counts()
-    assert all(counts[t] == 400 for t in GRAPH), counts
-    assert controller.runner.counts["answered"] == 400 and disturbance.published == 400
+    # 400 states; the disturbance also sent t_400's, with its answer to the last state
+    expected = {t: 401 if t == "/disturbance" else 400 for t in GRAPH}
+    assert {t: bag.counts()[t] for t in GRAPH} == expected
+    assert controller.runner.counts["answered"] == 400 and disturbance.published == 401
     typestore = get_typestore(Stores.ROS2_JAZZY)
     with Reader(folder) as reader:
-        assert {c.topic: c.msgcount for c in reader.connections if c.topic in GRAPH} == \
-            {t: 400 for t in GRAPH}
+        assert {c.topic: c.msgcount for c in reader.connections if c.topic in GRAPH} == expected
         positions = [typestore.deserialize_cdr(raw, c.msgtype).position
                      for c, _, raw in reader.messages()
                      if c.topic == "/joint_states"]

@@ -135,7 +135,9 @@ class PlantNode(Node):
             return self._refuse(DISTURBANCE, reason)
         if self.settings.sync == "lockstep" and not self._running():
             return
-        self.plant.offer_disturbance(stamp, effort)
+        reason = self.plant.offer_disturbance(stamp, effort)
+        if reason is not None:
+            return self._refuse(DISTURBANCE, reason)
         self._try_lockstep_step()
 
     # ---- stepping ------------------------------------------------------------------------

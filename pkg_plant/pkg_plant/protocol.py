@@ -2,7 +2,9 @@
 
 ``sync:=lockstep``: state n is answered by the ``/joint_commands`` stamped t_n (and, with
 ``use_disturbance``, the ``/disturbance`` stamped t_n); only then does the plant integrate.
-An answer to an earlier state is stale and dropped; one stamped ahead of t_n is refused.
+An answer to an earlier state is stale and dropped; a command stamped ahead of t_n is refused.
+A disturbance may come one step early (stamped t_n + dt, kept for the next step): the
+disturbance node sends it with its answer to state n, off the plant's round trip.
 ``sync:=realtime``: every period integrates with the latest command held (zero-order hold);
 a period whose command does not answer its own state counts as stale. In both modes the drive
 actually applied (after saturation) is what the next state reports as its effort.
@@ -38,7 +40,8 @@ class PlantRun:
         self.step = 0
         self.drive = ZERO3  # the drive applied over the last step (the state's effort)
         self.command = None  # lockstep: the answer for t_n; realtime: (stamp, effort) held
-        self.disturbance = None
+        self.disturbance = None  # realtime: the latest held
+        self._disturbances: dict[int, tuple] = {}  # lockstep: by stamp, t_n and t_n + dt
         self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
 
     @property
@@ -58,25 +61,33 @@ class PlantRun:
         self.command = effort
         return None
 
-    def offer_disturbance(self, stamp_ns: int, effort) -> None:
-        if self.settings.sync == "realtime" or stamp_ns == self.t_ns:
+    def offer_disturbance(self, stamp_ns: int, effort) -> str | None:
+        if self.settings.sync == "realtime":
             self.disturbance = effort
+            return None
+        t_ns = self.t_ns
+        if stamp_ns < t_ns:
+            return None  # for a step already integrated (a re-sent state's answer)
+        if stamp_ns > t_ns + self.settings.dt_ns:
+            return (f"stamp {stamp_ns} ns is more than one step ahead of the state "
+                    f"t_n={t_ns} ns")
+        self._disturbances[stamp_ns] = effort
+        return None
 
     def ready(self) -> bool:
         """Lockstep: every input for t_n has arrived."""
         return self.command is not None and (
-            not self.settings.use_disturbance or self.disturbance is not None)
+            not self.settings.use_disturbance or self.t_ns in self._disturbances)
 
     def missing(self) -> list[str]:
         topics = [] if self.command is not None else ["/joint_commands"]
-        if self.settings.use_disturbance and self.disturbance is None:
+        if self.settings.use_disturbance and self.t_ns not in self._disturbances:
             topics.append("/disturbance")
         return topics
 
     def take_lockstep_inputs(self):
-        command, disturbance = self.command, self.disturbance or ZERO3
-        self.command = self.disturbance = None
-        return command, disturbance
+        command, self.command = self.command, None
+        return command, self._disturbances.pop(self.t_ns, ZERO3)
 
     def realtime_inputs(self):
         """The held command (counted stale unless it answers state n) and disturbance."""
