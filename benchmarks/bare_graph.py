@@ -8,7 +8,8 @@ on one executor (as ``run_experiment.sh --compose`` runs the graph). The plant p
 ``steps/s N`` at the end. ROLE ``echo`` is a controller that does nothing but answer each
 state with a zero command carrying the state's stamp: beside the real plant node in realtime
 it gives the floor of "answered in their period" (``benchmarks.bench_realtime``). A recorder
-in its own process runs under SCHED_BATCH, as ``recorder_node`` does.
+in its own process runs under SCHED_BATCH, as ``recorder_node`` does; ``--fifo P`` puts the
+process under SCHED_FIFO as ``run_experiment`` puts plant and controller.
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pkg_common.names import (
     JOINT_STATES,
     REFERENCE,
 )
-from pkg_common.runner import batch_scheduling, run_nodes
+from pkg_common.runner import apply_fifo_priority, batch_scheduling, run_nodes
 from pkg_common.wire import JointStateWire, encode_clock, header_stamp_ns
 from rclpy.node import Node
 from rclpy.task import Future
@@ -164,6 +165,8 @@ def main(argv=None) -> int:
                                                       "recorder", "echo"))
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--peers", type=int, default=3, help="subscribers the plant waits for")
+    parser.add_argument("--fifo", type=int, default=0,
+                        help="SCHED_FIFO priority of the process, as plant and controller get")
     args = parser.parse_args(argv)
     classes = {"controller": BareController, "disturbance": BareDisturbance,
                "recorder": BareRecorder, "echo": EchoController}
@@ -183,6 +186,15 @@ def main(argv=None) -> int:
             factories.append(recorder)
         else:
             factories.append(classes[role])
+    if args.fifo:
+        first = factories[0]
+
+        def with_fifo(context):
+            node = first(context=context)
+            apply_fifo_priority(node, args.fifo)
+            return node
+        with_fifo.NODE_NAME = first.NODE_NAME
+        factories[0] = with_fifo
     return run_nodes(factories, args=[])
 
 

@@ -1,7 +1,8 @@
 """Lockstep speed of the graph, beside the limits of its own message pattern measured in the
 same run (benchmarks.bare_graph: the same seven topics and handshake, raw bytes, no work):
 
-- the bare graph as four processes and composed in one, steps/s;
+- the bare graph as four processes and composed in one, steps/s, each measured right before
+  the full graph it is compared with (three pairs a mode; medians);
 - the full graph with recording (friction_disturbance, fpt_svd, 20 s), separate processes and
   composed: the plant's own x real time, and the ratios to 2x / 5x real time and to the limits;
 - run_experiment.sh end to end (start-up, run, shutdown, metrics), and the start-up alone: from
@@ -22,6 +23,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from pkg_bringup.experiment import FIFO_PRIORITY
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -31,19 +34,22 @@ def env() -> dict:
 
 
 def bare(composed: bool, steps: int = 5000) -> float:
+    """The limit, set up as run_experiment sets up the graph: plant and controller under
+    SCHED_FIFO, a recorder of its own under SCHED_BATCH, the disturbance a step ahead."""
     e = env()
     cmd = [sys.executable, "-m", "benchmarks.bare_graph"]
+    fifo = ["--fifo", str(FIFO_PRIORITY)]
     if composed:
         out = subprocess.run([*cmd, "plant", "controller", "disturbance", "recorder",
-                              "--steps", str(steps)], capture_output=True, text=True,
+                              "--steps", str(steps), *fifo], capture_output=True, text=True,
                              env=e, timeout=300).stdout
     else:
-        peers = [subprocess.Popen([*cmd, role], env=e, stdout=subprocess.DEVNULL,
-                                  stderr=subprocess.DEVNULL)
+        peers = [subprocess.Popen([*cmd, role, *(fifo if role == "controller" else [])],
+                                  env=e, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                  for role in ("controller", "disturbance", "recorder")]
         try:
-            out = subprocess.run([*cmd, "plant", "--steps", str(steps)], capture_output=True,
-                                 text=True, env=e, timeout=300).stdout
+            out = subprocess.run([*cmd, "plant", "--steps", str(steps), *fifo],
+                                 capture_output=True, text=True, env=e, timeout=300).stdout
         finally:
             for p in peers:
                 p.terminate()
@@ -70,21 +76,33 @@ def experiment(compose: bool, duration: float = 20.0) -> tuple[float, float, flo
     return speed, duration / wall, first - launched
 
 
-def main() -> None:
-    limit_separate, limit_composed = bare(False), bare(True)
-    print(f"limits (bare graph, 7 topics, raw bytes, no work): {limit_separate:,.0f} steps/s "
-          f"as four processes = {limit_separate / 1000:.2f}x real time; {limit_composed:,.0f}"
-          f" steps/s composed = {limit_composed / 1000:.2f}x")
+def median(values):
+    ordered = sorted(values)
+    return ordered[len(ordered) // 2]
+
+
+def main(reps: int = 3) -> None:
+    """Each mode as ``reps`` pairs of (its limit, the full graph) back to back: the machine's
+    speed drifts by +-30 % within minutes, so each ratio is taken within its pair, and the
+    figures are medians over the pairs."""
     for compose in (False, True):
-        label = "composed " if compose else "separate "
-        speed, whole, startup = experiment(compose)
-        limit = (limit_composed if compose else limit_separate) / 1000
+        label = "composed" if compose else "separate"
         target, share, run_target = (5.0, 0.5, 3.0) if compose else (2.0, 0.8, 1.6)
-        print(f"{label}: full graph with recording {speed:.2f}x real time (ratio to {target:g}x"
-              f": {speed / target:.2f}; to the limit: {speed / limit:.2f}, target {share}); "
-              f"run_experiment.sh 20 s end to end {whole:.2f}x (ratio to {run_target}x: "
+        rows = []
+        for rep in range(reps):
+            limit = bare(compose) / 1000
+            speed, whole, startup = experiment(compose)
+            rows.append((limit, speed, speed / limit, whole, startup))
+            print(f"{label} pair {rep + 1}/{reps}: limit {limit:.2f}x real time (bare graph, "
+                  f"7 topics, raw bytes, no work), full graph with recording {speed:.2f}x = "
+                  f"{speed / limit:.2f} of it; run_experiment.sh 20 s end to end {whole:.2f}x"
+                  f", start-up {startup:.2f} s", flush=True)
+        limit, speed, ratio, whole, startup = (median(column) for column in zip(*rows))
+        print(f"{label}: medians of {reps}: full graph {speed:.2f}x real time (ratio to "
+              f"{target:g}x: {speed / target:.2f}); to its limit ({limit:.2f}x): {ratio:.2f}, "
+              f"target {share}; run_experiment.sh {whole:.2f}x (ratio to {run_target}x: "
               f"{whole / run_target:.2f}); start-up {startup:.2f} s (ratio to 2 s: "
-              f"{2 / startup:.2f})")
+              f"{2 / startup:.2f})", flush=True)
 
 
 if __name__ == "__main__":

@@ -35,6 +35,10 @@ from pkg_common.names import GRAPH_TOPICS
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
 
 EXIT_BAD_PARAMETER = 2
+# Plant and controller run under SCHED_FIFO at this priority where the machine permits it
+# (pkg_common.runner.apply_fifo_priority: +15 % lockstep, 99.3-99.9 % of realtime periods
+# answered); ``--param plant:fifo_priority:=0`` (and controller:) turns it off.
+FIFO_PRIORITY = 50
 
 
 def _die_with_parent() -> None:
@@ -114,13 +118,13 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
                              *p("recorder", output=out, topics=topics,
                                 sim_clock="true" if sync == "lockstep" else "false")],
                 "controller": ["pkg_controllers.controller_node", *common,
-                               *p("controller", law=law)]}
+                               *p("controller", law=law, fifo_priority=FIFO_PRIORITY)]}
     if disturbed:
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
-                            min_subscribers=len(commands))]
+                            min_subscribers=len(commands), fifo_priority=FIFO_PRIORITY)]
     return commands
 
 

@@ -41,21 +41,53 @@ def make_executor(context):
     return SingleThreadedExecutor(context=context)
 
 
+def _schedule_threads(policy: int, priority: int) -> str | None:
+    """``policy`` at ``priority`` for every thread of this process (Linux); None, or why not.
+    Threads created later inherit the policy of the thread that creates them."""
+    try:
+        tids = os.listdir("/proc/self/task")
+        for tid in tids:
+            try:
+                os.sched_setscheduler(int(tid), policy, os.sched_param(priority))
+            except ProcessLookupError:  # a thread that just ended
+                pass
+    except (AttributeError, OSError) as err:  # not Linux, or not permitted
+        return str(err) or type(err).__name__
+    return None
+
+
 def batch_scheduling() -> str | None:
-    """Put every thread of this process under SCHED_BATCH (Linux); None, or why not.
+    """SCHED_BATCH for every thread of this process; None, or why not.
 
     A SCHED_BATCH thread keeps its fair share of the CPU but does not preempt the running
     thread when a message wakes it. For a recorder beside a lockstep graph on two cores that
     keeps its seven wake-ups a step off the plant's and controller's round trip: +6.6 % steps/s
     (mean of six interleaved 10 s runs), and nothing lost with both cores loaded by other
     processes. nice 19 gained more but starved the recorder then (two thirds of the messages
-    lost). Threads created later inherit the policy from their creator."""
-    try:
-        for tid in os.listdir("/proc/self/task"):
-            os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
-    except (AttributeError, OSError) as err:  # not Linux, or a thread that just ended
-        return str(err) or type(err).__name__
-    return None
+    lost)."""
+    return _schedule_threads(os.SCHED_BATCH, 0)
+
+
+def apply_fifo_priority(node, priority: int) -> bool:
+    """SCHED_FIFO at ``priority`` for every thread of the node's process, as ros2/demos'
+    pendulum_control runs its loop; 0 = back to the default policy. Not permitted (no rtprio
+    limit, no CAP_SYS_NICE): a warning, and the node runs on with the default scheduling.
+
+    On this two-core machine, plant and controller at SCHED_FIFO 50 answered 99.3-99.9 % of
+    the realtime periods in time against 98.1-98.5 % without (FPT/SVD, 10 s, two runs each),
+    and ran the lockstep graph 15 % faster (four interleaved pairs)."""
+    policy = "SCHED_FIFO" if priority else "the default scheduling"
+    problem = _schedule_threads(os.SCHED_FIFO if priority else os.SCHED_OTHER, priority)
+    if problem is not None:
+        node.get_logger().warn(
+            f"fifo_priority={priority}: {policy} not permitted ({problem}); running with the "
+            f"default scheduling. Allow it with an rtprio limit (ulimit -r {priority}, "
+            "/etc/security/limits.conf) or CAP_SYS_NICE")
+        return False
+    if priority:
+        node.get_logger().info(f"{node.get_name()}: threads under SCHED_FIFO, priority "
+                               f"{priority}")
+    return True
 
 
 def _node_name(factory) -> str:

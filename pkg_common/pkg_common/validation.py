@@ -97,3 +97,15 @@ def coerce(name: str, value, kind: str):
         raise ParameterError(name, value, ALLOWED[kind])
     item = {"str_list": "str", "int_list": "int", "float_list": "float"}[kind]
     return [coerce(name, v, item) for v in value] if value else []
+
+
+FIFO_PRIORITY_MAX = 99  # SCHED_FIFO priorities are 1..99 on Linux
+
+
+def check_fifo_priority(value) -> int:
+    """A node's ``fifo_priority``: 0 (the default scheduling) or a SCHED_FIFO priority."""
+    if isinstance(value, bool) or not isinstance(value, int) or \
+            not 0 <= value <= FIFO_PRIORITY_MAX:
+        raise ParameterError("fifo_priority", value, f"an integer in 0..{FIFO_PRIORITY_MAX} "
+                             "(0 = the default scheduling)")
+    return value

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import INTERNALS, JOINT_COMMANDS, JOINT_NAMES, JOINT_STATES, REFERENCE
 from pkg_common.parameters import accept, declare, refuse
-from pkg_common.runner import EXIT_OK, run_node
+from pkg_common.runner import EXIT_OK, apply_fifo_priority, run_node
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite
 from rclpy.duration import Duration
@@ -48,6 +48,8 @@ class ControllerNode(Node):
         super().__init__(self.NODE_NAME, **kwargs)
         self._values = declare(self, defaults(), self._on_set_parameters)
         self.config = configure(self._values)
+        if self._values["fifo_priority"]:
+            apply_fifo_priority(self, self._values["fifo_priority"])
         self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
                                 self._values["nominal_dt"])
         self.refused = 0
@@ -72,6 +74,8 @@ class ControllerNode(Node):
             law = make_law(config)
         except ParameterError as err:
             return refuse(str(err))
+        if values["fifo_priority"] != self._values["fifo_priority"]:
+            apply_fifo_priority(self, values["fifo_priority"])
         self._values, self.config = values, config
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"])
         return accept()

@@ -26,7 +26,12 @@ from dataclasses import dataclass, field
 from functools import cache
 from importlib.metadata import entry_points
 
-from pkg_common.validation import ParameterError, require_choice, require_positive
+from pkg_common.validation import (
+    ParameterError,
+    check_fifo_priority,
+    require_choice,
+    require_positive,
+)
 from pkg_plant.params import MODELS, PlantParams
 
 from .fpt_svd import FptSvdGains
@@ -150,7 +155,7 @@ def _prefixes() -> dict:
 def defaults() -> dict:
     """The controller node's parameters and their defaults."""
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
-              "nominal_dt": 0.001}
+              "nominal_dt": 0.001, "fifo_priority": 0}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():
@@ -165,6 +170,7 @@ def configure(values: dict) -> ControllerConfig:
     """Parameter values -> a validated ControllerConfig; raises ParameterError."""
     require_positive("effort_limit", values["effort_limit"])
     require_positive("nominal_dt", values["nominal_dt"])
+    check_fifo_priority(values.get("fifo_priority", 0))  # the node's, not the law's
     configs = {}
     try:
         for prefix, spec in _prefixes().items():

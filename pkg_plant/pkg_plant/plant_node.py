@@ -21,7 +21,7 @@ from pkg_common.names import (
     JOINT_STATES,
 )
 from pkg_common.parameters import accept, declare, refuse
-from pkg_common.runner import EXIT_FAILURE, EXIT_OK, run_node
+from pkg_common.runner import EXIT_FAILURE, EXIT_OK, apply_fifo_priority, run_node
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite, encode_clock
 from rclpy.duration import Duration
@@ -60,6 +60,8 @@ class PlantNode(Node):
         super().__init__(self.NODE_NAME, **kwargs)
         self._values = declare(self, defaults(), self._on_set_parameters)
         settings, config, initial = configure(self._values)
+        if settings.fifo_priority:
+            apply_fifo_priority(self, settings.fifo_priority)
         self.plant = PlantRun(PlantStepper(config), settings, initial)
         self.done = Future()
         self.failure: str | None = None  # why the run stopped early

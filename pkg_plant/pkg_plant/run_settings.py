@@ -7,6 +7,7 @@ from functools import cached_property
 
 from pkg_common.validation import (
     ParameterError,
+    check_fifo_priority,
     require_bool,
     require_choice,
     require_nonnegative,
@@ -37,6 +38,7 @@ class RunSettings:
     max_velocity: float = 1.0e3  # |q̇| bound; beyond it the run fails [rad/s | m/s]
     max_position: float = 1.0e4  # |q| bound [rad | m]
     late_tolerance: float = 0.0005  # realtime: a period this late counts as late [s]
+    fifo_priority: int = 0  # SCHED_FIFO priority of the node's threads, 1-99; 0 = default
 
     def validate(self) -> RunSettings:
         require_choice("sync", self.sync, SYNC_MODES)
@@ -49,6 +51,7 @@ class RunSettings:
             require_positive(name, getattr(self, name))
         if not isinstance(self.min_subscribers, int) or self.min_subscribers < 0:
             raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
+        check_fifo_priority(self.fifo_priority)
         return self
 
     @cached_property  # read every step; the settings are frozen

@@ -1,0 +1,108 @@
+"""fifo_priority: plant and controller threads under SCHED_FIFO (as ros2/demos'
+pendulum_control runs its loop), back to the default live, refused out of range, and a clear
+warning where the machine does not permit it."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+from rostest_util import run_module, start_module, wait_until
+
+MODULES = {"plant": "pkg_plant.plant_node", "controller": "pkg_controllers.controller_node"}
+
+
+def thread_policies(pid: int) -> set:
+    """{(policy, priority)} over the threads of ``pid``."""
+    found = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            found.add((os.sched_getscheduler(int(tid)),
+                       os.sched_getparam(int(tid)).sched_priority))
+        except OSError:  # a thread that just ended
+            pass
+    return found
+
+
+def policies_once_up(proc, pattern: str) -> set:
+    """The node's policies once it logged ``pattern`` (its threads are all there by then;
+    later ones inherit). stderr is read by a thread, so the wait is bounded."""
+    lines = []
+    reader = threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True)
+    reader.start()
+    wait_until(lambda: any(pattern in line for line in lines) or proc.poll() is not None, 30,
+               f"the node to log {pattern!r}")
+    assert proc.poll() is None, "".join(lines)
+    proc.lines = lines
+    return thread_policies(proc.pid)
+
+
+@pytest.mark.parametrize("node", ["plant", "controller"])
+def test_all_threads_under_sched_fifo_at_the_priority(ros_domain, node):
+    proc = start_module(MODULES[node], "-p", "fifo_priority:=30")
+    try:
+        policies = policies_once_up(proc, f"{node}: ")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    assert policies == {(os.SCHED_FIFO, 30)}
+
+
+@pytest.mark.parametrize("node", ["plant", "controller"])
+def test_default_is_the_default_scheduling(ros_domain, node):
+    proc = start_module(MODULES[node])
+    try:
+        policies = policies_once_up(proc, f"{node}: ")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    assert policies == {(os.SCHED_OTHER, 0)}
+
+
+def test_controller_priority_changes_live(ros_domain):
+    proc = start_module(MODULES["controller"], "-p", "fifo_priority:=20")
+    try:
+        policies_once_up(proc, "controller: law=")
+        for value, expected in (("0", (os.SCHED_OTHER, 0)), ("40", (os.SCHED_FIFO, 40))):
+            done = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
+                                   "controller", f"fifo_priority:={value}"],
+                                  capture_output=True, text=True, timeout=60)
+            assert done.returncode == 0, done.stderr
+            wait_until(lambda want=expected: thread_policies(proc.pid) == {want}, 10,
+                       f"threads at {expected}")
+        refused = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
+                                  "controller", "fifo_priority:=100"],
+                                 capture_output=True, text=True, timeout=60)
+        assert refused.returncode == 1 and "fifo_priority" in refused.stderr + refused.stdout
+        assert thread_policies(proc.pid) == {(os.SCHED_FIFO, 40)}
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+
+
+@pytest.mark.parametrize("node, value", [("plant", "100"), ("plant", "-1"),
+                                         ("controller", "100"), ("plant", "2.5")])
+def test_out_of_range_exits_2_naming_it(ros_domain, node, value):
+    proc = run_module(MODULES[node], "-p", f"fifo_priority:={value}")
+    assert proc.returncode == 2
+    assert "fifo_priority" in proc.stderr
+
+
+def test_not_permitted_warns_and_runs_on(ros_domain):
+    """Without CAP_SYS_NICE and with an rtprio limit of 0 (what most users have); as root the
+    capability is dropped from the bounding set first."""
+    drop = ["setpriv", "--bounding-set", "-sys_nice"] if os.geteuid() == 0 else []
+    proc = subprocess.Popen(
+        [*drop, "prlimit", "--rtprio=0", sys.executable, "-m", MODULES["controller"],
+         "--ros-args", "-p", "fifo_priority:=30"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        policies = policies_once_up(proc, "controller: law=")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    text = "".join(proc.lines)
+    assert "fifo_priority=30: SCHED_FIFO not permitted" in text and "ulimit -r 30" in text
+    assert policies == {(os.SCHED_OTHER, 0)}
