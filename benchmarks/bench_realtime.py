@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pkg_bringup.experiment import FIFO_PRIORITY, run_experiment
+from pkg_bringup.experiment import run_experiment
 
 
 def machine_floor(duration: float) -> float:
@@ -59,16 +59,13 @@ def plant_and_controller(law: str, duration: float) -> str:
     """The plant node in realtime with a controller node; law ``echo``: the bare echo of
     ``benchmarks.bare_graph`` (raw bytes, no work), the floor of the round trip."""
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    fifo = str(FIFO_PRIORITY)  # as run_experiment runs them
-    command = ["benchmarks.bare_graph", "echo", "--fifo", fifo] if law == "echo" else [
-        "pkg_controllers.controller_node", "--ros-args", "-p", f"law:={law}", "-p",
-        f"fifo_priority:={fifo}"]
+    command = ["benchmarks.bare_graph", "echo"] if law == "echo" else [
+        "pkg_controllers.controller_node", "--ros-args", "-p", f"law:={law}"]
     controller = subprocess.Popen([sys.executable, "-m", *command], env=env,
                                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         plant = subprocess.run([sys.executable, "-m", "pkg_plant.plant_node", "--ros-args",
-                                "-p", "sync:=realtime", "-p", f"duration:={duration}", "-p",
-                                f"fifo_priority:={fifo}"],
+                                "-p", "sync:=realtime", "-p", f"duration:={duration}"],
                                env=env, capture_output=True, text=True, timeout=120)
     finally:
         controller.terminate()

@@ -35,9 +35,10 @@ from pkg_common.names import GRAPH_TOPICS
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
 
 EXIT_BAD_PARAMETER = 2
-# Plant and controller run under SCHED_FIFO at this priority where the machine permits it
-# (pkg_common.runner.apply_fifo_priority: +15 % lockstep, 99.3-99.9 % of realtime periods
-# answered); ``--param plant:fifo_priority:=0`` (and controller:) turns it off.
+# In lockstep, plant and controller run under SCHED_FIFO at this priority where the machine
+# permits it: +15 % steps/s (four interleaved pairs). Not in realtime: six interleaved 10 s
+# pairs answered a median 98.3 % of periods with it and 98.0 % without, late 0.69 % and
+# 0.59 %, both ranging widely. ``--param plant:fifo_priority:=N`` (and controller:) overrides.
 FIFO_PRIORITY = 50
 
 
@@ -114,17 +115,18 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
         return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
 
     topics = "[" + ",".join(GRAPH_TOPICS) + "]"
+    fifo = {"fifo_priority": FIFO_PRIORITY} if sync == "lockstep" else {}
     commands = {"recorder": ["pkg_mcap.recorder_node", *common,
                              *p("recorder", output=out, topics=topics,
                                 sim_clock="true" if sync == "lockstep" else "false")],
                 "controller": ["pkg_controllers.controller_node", *common,
-                               *p("controller", law=law, fifo_priority=FIFO_PRIORITY)]}
+                               *p("controller", law=law, **fifo)]}
     if disturbed:
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
-                            min_subscribers=len(commands), fifo_priority=FIFO_PRIORITY)]
+                            min_subscribers=len(commands), **fifo)]
     return commands
 
 

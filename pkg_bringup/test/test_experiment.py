@@ -120,3 +120,21 @@ def test_claims_that_hold_at_short_duration(tmp_path):
     whole_run_holds = [row.split("|")[3].strip() for row in rows]
     assert len(rows) == 2 and whole_run_holds == ["yes", "yes"], rows
     assert "not measured" in report  # the scenarios that were not run say so
+
+
+@pytest.mark.parametrize("sync, expected", [("lockstep", "50"), ("realtime", None)])
+def test_lockstep_runs_plant_and_controller_under_sched_fifo(tmp_path, sync, expected):
+    """The commands run_experiment starts: fifo_priority 50 for plant and controller in
+    lockstep only; --param overrides it."""
+    from pkg_bringup.experiment import build_commands
+
+    def fifo(args):
+        found = [a.split(":=")[1] for a in args if a.startswith("fifo_priority:=")]
+        return found[-1] if found else None
+
+    commands = build_commands("friction", "fpt_svd", sync, 1.0, tmp_path / "run")
+    given = {name: fifo(args) for name, args in commands.items()}
+    assert given == {"plant": expected, "controller": expected, "recorder": None}
+    override = build_commands("friction", "fpt_svd", sync, 1.0, tmp_path / "run",
+                              {"plant": {"fifo_priority": "0"}})
+    assert fifo(override["plant"]) == "0"

@@ -73,9 +73,9 @@ def apply_fifo_priority(node, priority: int) -> bool:
     pendulum_control runs its loop; 0 = back to the default policy. Not permitted (no rtprio
     limit, no CAP_SYS_NICE): a warning, and the node runs on with the default scheduling.
 
-    On this two-core machine, plant and controller at SCHED_FIFO 50 answered 99.3-99.9 % of
-    the realtime periods in time against 98.1-98.5 % without (FPT/SVD, 10 s, two runs each),
-    and ran the lockstep graph 15 % faster (four interleaved pairs)."""
+    On this two-core machine, plant and controller at SCHED_FIFO 50 ran the lockstep graph
+    15 % faster (four interleaved pairs); in realtime they did no better than without (six
+    interleaved pairs, medians 98.3 % and 98.0 % of periods answered)."""
     policy = "SCHED_FIFO" if priority else "the default scheduling"
     problem = _schedule_threads(os.SCHED_FIFO if priority else os.SCHED_OTHER, priority)
     if problem is not None:
