@@ -19,28 +19,48 @@ from . import figures, metrics, report
 from .run_data import run_data
 
 
+def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metrics.SETTLE):
+    """One bag: (name, run data, metrics summary, its figures, warnings, seconds taken).
+    Independent of every other bag, so it can run in another process while the next run of
+    a study is still going (``pkg_bringup.study``)."""
+    started = time.monotonic()
+    warnings = []
+    bag = read_bag(path)
+    if bag.truncated:
+        warnings.append(f"warning: {path} is truncated ({bag.problem}); analysing the "
+                        f"{sum(bag.counts().values())} messages before the cut")
+    if "/joint_states" not in bag.topics or not len(bag["/joint_states"]):
+        raise BagError(f"{path}: no /joint_states messages to analyse")
+    name = Path(path).name.removesuffix(".mcap")
+    run = run_data(bag, name)
+    if run.nominal_source != "/controller/reference":
+        warnings.append(f"warning: {path} has no /controller/reference; the tracking error is "
+                        f"measured against {run.nominal_source}")
+    summary = metrics.summarize(run, settle)
+    figs = figures.all_figures(run, out / "figures") if make_figures else None
+    return name, run, summary, figs, warnings, time.monotonic() - started
+
+
 def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",
-            extra: str = "", log=print, settle: float = metrics.SETTLE):
+            extra: str = "", log=print, settle: float = metrics.SETTLE, analysed=None):
+    """Metrics, figures and report.md for ``bags``. ``analysed`` maps a bag to its
+    :func:`analyse_run` result when that was computed already (or to a future of it)."""
     out.mkdir(parents=True, exist_ok=True)
     summaries, figs, runs = [], {}, {}
     for path in bags:
-        started = time.monotonic()
-        bag = read_bag(path)
-        if bag.truncated:
-            log(f"warning: {path} is truncated ({bag.problem}); analysing the "
-                f"{sum(bag.counts().values())} messages before the cut")
-        if "/joint_states" not in bag.topics or not len(bag["/joint_states"]):
-            raise BagError(f"{path}: no /joint_states messages to analyse")
-        name = Path(path).name.removesuffix(".mcap")
-        run = run_data(bag, name)
-        if run.nominal_source != "/controller/reference":
-            log(f"warning: {path} has no /controller/reference; the tracking error is "
-                f"measured against {run.nominal_source}")
+        done = (analysed or {}).get(path)
+        if done is None:
+            done = analyse_run(path, out, make_figures, settle)
+        elif hasattr(done, "result"):
+            done = done.result()
+        name, run, summary, run_figs, warnings, seconds = done
+        for warning in warnings:
+            log(warning)
         runs[name] = run
-        summaries.append(metrics.summarize(run, settle))
+        summaries.append(summary)
         if make_figures:
-            figs[name] = figures.all_figures(run, out / "figures")
-        log(f"analysed {name}: {len(run.t)} states in {time.monotonic() - started:.2f} s")
+            figs[name] = run_figs
+        log(f"analysed {name}: {len(run.t)} states in {seconds:.2f} s")
     if make_figures and len(summaries) > 1:
         figs["comparison"] = figures.comparison(summaries, out / "figures" / "comparison.png")
     report_path = report.write_report(summaries, figs, out, title, extra, settle)

@@ -81,3 +81,21 @@ def test_cli_errors_on_missing_and_non_mcap_files(tmp_path):
     proc = analyze(tmp_path / "notes.mcap")
     assert proc.returncode == 2 and "not an MCAP file" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_analysis_done_in_another_process_gives_the_same_report(recorded, tmp_path):
+    """What the study does: each run analysed by a worker process while the next one runs."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pkg_analysis.analyze import analyse, analyse_run
+
+    here, _, _ = analyse([recorded], tmp_path / "here", log=lambda m: None)
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        future = pool.submit(analyse_run, recorded, tmp_path / "there")
+        there, _, _ = analyse([recorded], tmp_path / "there", log=lambda m: None,
+                              analysed={recorded: future})
+    assert here == there
+    assert (tmp_path / "here" / "report.md").read_text() == \
+        (tmp_path / "there" / "report.md").read_text()
+    assert (tmp_path / "there" / "figures" / "run-phase.png").stat().st_size > 1000

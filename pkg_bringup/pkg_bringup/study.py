@@ -16,12 +16,15 @@ node, as realtime runs always do.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import shutil
+import signal
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from pkg_analysis.analyze import analyse
+from pkg_analysis.analyze import analyse, analyse_run
 from pkg_analysis.metrics import SETTLE
 
 from pkg_analysis import claims, report
@@ -78,6 +81,21 @@ def main(argv=None) -> int:
     plan = [(s, name) for s in names for name in laws]
     done, failed = [], []
     started = time.monotonic()
+    # Each run is analysed (metrics, its four figures: 1.8 s) in another process while the
+    # next run goes: the composed graph keeps one core busy, this the other. It took the 20
+    # runs' analysis (34 s) off the end of the study.
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_ignore_sigint) as pool:
+        return _run_plan(args, plan, laws, compose, done, failed, started, pool)
+
+
+def _ignore_sigint() -> None:
+    """The analysis worker: Ctrl-C is the study's to handle, not the worker's."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_plan(args, plan, laws, compose, done, failed, started, pool) -> int:
+    analysed = {}
     for i, (scenario, name) in enumerate(plan, 1):
         out = args.out / f"{scenario}-{name}"
         if out.exists() and args.force:
@@ -86,6 +104,7 @@ def main(argv=None) -> int:
             print(f"[{i}/{len(plan)}] {out.name}: kept the earlier run (--force to redo)",
                   flush=True)
             done.append(out)
+            analysed[out] = pool.submit(analyse_run, out, args.out, True, args.settle)
             continue
         law, extra = laws[name]
         try:
@@ -98,9 +117,12 @@ def main(argv=None) -> int:
         print(f"[{i}/{len(plan)}] {out.name}: {status}, {result.wall_s:.1f} s wall "
               f"(total {time.monotonic() - started:.0f} s)", flush=True)
         (done if result.code == 0 else failed).append(out)
+        if result.code == 0:
+            analysed[out] = pool.submit(analyse_run, out, args.out, True, args.settle)
     print(f"analysing {len(done)} runs ...", flush=True)
     summaries, report_path, runs = analyse(done, args.out, title="Reproduction of the paper",
-                                           log=lambda m: None, settle=args.settle)
+                                           log=lambda m: None, settle=args.settle,
+                                           analysed=analysed)
     results = claims.evaluate(runs, args.settle)
     text = report_path.read_text()
     how = "composed in one process" if compose else "one process per node"
