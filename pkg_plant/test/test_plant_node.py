@@ -43,10 +43,11 @@ def test_realtime_steps_every_period_with_the_command_held(ros_context):
     responder = Responder(ros_context)
     with spinning(ros_context, node, responder):
         wait_until(node.done.done, 30, "the plant to finish")
+        # states 0..499 (the final one is not published); the last may still be in flight
+        wait_until(lambda: len(responder.states) >= 500, 10, "every state")
     assert node.done.result() == 0
     stamps = [stamp_to_ns(m.header.stamp) for m in responder.states]
-    assert stamps == [n * 1_000_000 for n in range(len(stamps))]
-    assert len(stamps) >= 495  # a few final messages may still be in flight
+    assert stamps == [n * 1_000_000 for n in range(500)]
     assert len(node.periods.periods_ns) == 500  # one wall-clock period per step
     # zero-order hold: the effort published with state n+1 is the command held at that step
     assert any(any(e != 0.0 for e in m.effort) for m in responder.states)
