@@ -178,3 +178,16 @@ def test_missing_and_non_mcap_files_are_clear_errors(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(BagError, match="no .mcap"):
         read_bag(tmp_path / "empty")
+
+
+@pytest.mark.parametrize("count", [0, 1, 4000])
+def test_packed_message_index_writes_the_librarys_bytes(count):
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import MessageIndex
+    from pkg_mcap.bag_writer import PackedMessageIndex
+
+    records = [(1_000_000 * i + 7, 150 * i + 3) for i in range(count)]
+    ours, theirs = RecordBuilder(), RecordBuilder()
+    PackedMessageIndex(5, records).write(ours)
+    MessageIndex(5, records).write(theirs)
+    assert ours.end() == theirs.end()
