@@ -87,7 +87,12 @@ class PlantRun:
 
     def take_lockstep_inputs(self):
         command, self.command = self.command, None
-        return command, self._disturbances.pop(self.t_ns, ZERO3)
+        t_ns, pending = self.t_ns, self._disturbances
+        disturbance = pending.pop(t_ns, ZERO3)
+        if len(pending) > 1:  # stamps off the step grid (another publisher's): not kept
+            next_ns = t_ns + self.settings.dt_ns
+            self._disturbances = {stamp: f for stamp, f in pending.items() if stamp >= next_ns}
+        return command, disturbance
 
     def realtime_inputs(self):
         """The held command (counted stale unless it answers state n) and disturbance."""

@@ -63,3 +63,12 @@ def test_without_disturbance_the_command_steps_alone(use_disturbance):
                    PlantState.make((0.6, -0.4, 0.0)))
     run.offer_command(0, (0.0, 0.0, 0.0))
     assert run.ready() is not use_disturbance
+
+
+def test_disturbances_off_the_step_grid_are_not_kept():
+    run = lockstep_run()
+    for stamp in (0, DT_NS // 3, DT_NS // 2, DT_NS):
+        assert run.offer_disturbance(stamp, KICK) is None
+    run.offer_command(0, (0.0, 0.0, 0.0))
+    run.advance(*run.take_lockstep_inputs())
+    assert list(run._disturbances) == [DT_NS]
