@@ -28,7 +28,7 @@ from pkg_common.names import (
     JOINT_STATES,
     REFERENCE,
 )
-from pkg_common.runner import apply_fifo_priority, batch_scheduling, run_nodes
+from pkg_common.runner import batch_scheduling, fifo_scheduling, run_nodes
 from pkg_common.wire import JointStateWire, encode_clock, header_stamp_ns
 from rclpy.node import Node
 from rclpy.task import Future
@@ -177,24 +177,13 @@ def main(argv=None) -> int:
                 return BarePlant(steps, peers, context=context)
             plant.NODE_NAME = "plant"
             factories.append(plant)
-        elif role == "recorder" and args.roles == ["recorder"]:
-            def recorder(context):  # in its own process, as recorder_node runs it
-                node = BareRecorder(context=context)
-                batch_scheduling()
-                return node
-            recorder.NODE_NAME = "recorder"
-            factories.append(recorder)
         else:
             factories.append(classes[role])
+    # Set before rclpy starts a thread: every thread inherits it from this one.
+    if args.roles == ["recorder"]:  # in its own process, as recorder_node runs it
+        batch_scheduling()
     if args.fifo:
-        first = factories[0]
-
-        def with_fifo(context):
-            node = first(context=context)
-            apply_fifo_priority(node, args.fifo)
-            return node
-        with_fifo.NODE_NAME = first.NODE_NAME
-        factories[0] = with_fifo
+        fifo_scheduling(args.fifo)
     return run_nodes(factories, args=[])
 
 

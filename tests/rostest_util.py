@@ -62,6 +62,18 @@ def wait_until(predicate, timeout: float, what: str) -> None:
         event.wait(0.01)
 
 
+def thread_policies(pid: int) -> set:
+    """{(scheduling policy, priority)} over the threads of process ``pid``."""
+    found = set()
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            found.add((os.sched_getscheduler(int(tid)),
+                       os.sched_getparam(int(tid)).sched_priority))
+        except OSError:  # a thread that just ended
+            pass
+    return found
+
+
 def run_module(module: str, *ros_args: str, timeout: float = 60, env=None):
     """Run ``python -m module --ros-args ...`` to completion; returns CompletedProcess."""
     cmd = [sys.executable, "-m", module]

@@ -79,14 +79,12 @@ def main(argv=None) -> int:
         return 2
     compose = args.sync == "lockstep" and not args.processes
     plan = [(s, name) for s in names for name in laws]
-    done, failed = [], []
-    started = time.monotonic()
     # Each run is analysed (metrics, its four figures: 1.8 s) in another process while the
     # next run goes: the composed graph keeps one core busy, this the other. It took the 20
     # runs' analysis (34 s) off the end of the study.
     with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                              initializer=_ignore_sigint) as pool:
-        return _run_plan(args, plan, laws, compose, done, failed, started, pool)
+        return _run_plan(args, plan, laws, compose, pool)
 
 
 def _ignore_sigint() -> None:
@@ -94,8 +92,9 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_plan(args, plan, laws, compose, done, failed, started, pool) -> int:
-    analysed = {}
+def _run_plan(args, plan, laws, compose, pool) -> int:
+    done, failed, analysed = [], [], {}
+    started = time.monotonic()
     for i, (scenario, name) in enumerate(plan, 1):
         out = args.out / f"{scenario}-{name}"
         if out.exists() and args.force:

@@ -68,26 +68,30 @@ def batch_scheduling() -> str | None:
     return _schedule_threads(os.SCHED_BATCH, 0)
 
 
-def apply_fifo_priority(node, priority: int) -> bool:
-    """SCHED_FIFO at ``priority`` for every thread of the node's process, as ros2/demos'
-    pendulum_control runs its loop; 0 = back to the default policy. Not permitted (no rtprio
-    limit, no CAP_SYS_NICE): a warning, and the node runs on with the default scheduling.
+def fifo_scheduling(priority: int) -> str | None:
+    """SCHED_FIFO at ``priority`` for every thread of this process (0: the default policy);
+    None, or why not."""
+    return _schedule_threads(os.SCHED_FIFO if priority else os.SCHED_OTHER, priority)
+
+
+def apply_fifo_priority(node, priority: int) -> None:
+    """:func:`fifo_scheduling` for a node's process, as ros2/demos' pendulum_control runs its
+    loop. Not permitted (no rtprio limit, no CAP_SYS_NICE): a warning, and the node runs on
+    with the default scheduling.
 
     On this two-core machine, plant and controller at SCHED_FIFO 50 ran the lockstep graph
     15 % faster (four interleaved pairs); in realtime they did no better than without (six
     interleaved pairs, medians 98.3 % and 98.0 % of periods answered)."""
-    policy = "SCHED_FIFO" if priority else "the default scheduling"
-    problem = _schedule_threads(os.SCHED_FIFO if priority else os.SCHED_OTHER, priority)
+    problem = fifo_scheduling(priority)
     if problem is not None:
+        policy = "SCHED_FIFO" if priority else "the default scheduling"
         node.get_logger().warn(
             f"fifo_priority={priority}: {policy} not permitted ({problem}); running with the "
             f"default scheduling. Allow it with an rtprio limit (ulimit -r {priority}, "
             "/etc/security/limits.conf) or CAP_SYS_NICE")
-        return False
-    if priority:
+    elif priority:
         node.get_logger().info(f"{node.get_name()}: threads under SCHED_FIFO, priority "
                                f"{priority}")
-    return True
 
 
 def _node_name(factory) -> str:

@@ -9,21 +9,9 @@ import sys
 import threading
 
 import pytest
-from rostest_util import run_module, start_module, wait_until
+from rostest_util import run_module, start_module, thread_policies, wait_until
 
 MODULES = {"plant": "pkg_plant.plant_node", "controller": "pkg_controllers.controller_node"}
-
-
-def thread_policies(pid: int) -> set:
-    """{(policy, priority)} over the threads of ``pid``."""
-    found = set()
-    for tid in os.listdir(f"/proc/{pid}/task"):
-        try:
-            found.add((os.sched_getscheduler(int(tid)),
-                       os.sched_getparam(int(tid)).sched_priority))
-        except OSError:  # a thread that just ended
-            pass
-    return found
 
 
 def policies_once_up(proc, pattern: str) -> set:
@@ -40,25 +28,16 @@ def policies_once_up(proc, pattern: str) -> set:
 
 
 @pytest.mark.parametrize("node", ["plant", "controller"])
-def test_all_threads_under_sched_fifo_at_the_priority(ros_domain, node):
-    proc = start_module(MODULES[node], "-p", "fifo_priority:=30")
+@pytest.mark.parametrize("args, expected", [(("-p", "fifo_priority:=30"), (os.SCHED_FIFO, 30)),
+                                            ((), (os.SCHED_OTHER, 0))])
+def test_every_thread_at_the_priority_given_or_the_default(ros_domain, node, args, expected):
+    proc = start_module(MODULES[node], *args)
     try:
         policies = policies_once_up(proc, f"{node}: ")
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
-    assert policies == {(os.SCHED_FIFO, 30)}
-
-
-@pytest.mark.parametrize("node", ["plant", "controller"])
-def test_default_is_the_default_scheduling(ros_domain, node):
-    proc = start_module(MODULES[node])
-    try:
-        policies = policies_once_up(proc, f"{node}: ")
-    finally:
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=30)
-    assert policies == {(os.SCHED_OTHER, 0)}
+    assert policies == {expected}
 
 
 def test_controller_priority_changes_live(ros_domain):

@@ -11,7 +11,13 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
-from rostest_util import record_lockstep_run, spinning, start_module, wait_until
+from rostest_util import (
+    record_lockstep_run,
+    spinning,
+    start_module,
+    thread_policies,
+    wait_until,
+)
 from sensor_msgs.msg import JointState
 
 GRAPH = ("/joint_states", "/joint_commands", "/plant/friction", "/controller/reference",
@@ -49,6 +55,12 @@ class Talker(Node):
         for i in range(start, start + n):
             self.pub.publish(joint_state(i * 1_000_000, ("a", "b", "c"), (i, 0, 0)))
 
+    def deliver(self, n):
+        """Send ``n`` once the recorder listens, and wait until it acknowledged them all."""
+        wait_until(lambda: self.pub.get_subscription_count() >= 1, 30, "the recorder")
+        self.send(n)
+        assert self.pub.wait_for_all_acked(Duration(seconds=10))
+
 
 def readable(folder) -> int:
     """Messages a reader can see in the (still growing) bag right now."""
@@ -70,9 +82,7 @@ def test_sigint_and_sigterm_finish_the_file(ros_context, tmp_path, sig):
     talker = Talker(ros_context)
     try:
         with spinning(ros_context, talker):
-            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
-            talker.send(500)
-            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
+            talker.deliver(500)
         proc.send_signal(sig)
         proc.wait(timeout=30)
     finally:
@@ -90,9 +100,7 @@ def test_sigkill_keeps_what_is_older_than_a_flush_period(ros_context, tmp_path):
     talker = Talker(ros_context)
     try:
         with spinning(ros_context, talker):
-            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
-            talker.send(300)
-            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
+            talker.deliver(300)
             # the first 300 must reach the file within about a flush period
             wait_until(lambda: readable(folder) >= 300, 10, "a flushed chunk")
             talker.send(50, start=300)  # these may be lost: not yet flushed
@@ -142,16 +150,6 @@ def test_chunks_are_zstd_compressed_by_default(ros_context, tmp_path):
     assert chunks and all(c.compression == "zstd" for c in chunks)
 
 
-def _policies(pid: int) -> set:
-    policies = set()
-    for tid in os.listdir(f"/proc/{pid}/task"):
-        try:
-            policies.add(os.sched_getscheduler(int(tid)))
-        except OSError:  # a thread that just ended
-            pass
-    return policies
-
-
 @pytest.mark.parametrize("enabled", [True, False])
 def test_own_process_recorder_threads_are_batch_scheduled(ros_context, tmp_path, enabled):
     """Every thread (rclpy's, Fast DDS's and those started later) under SCHED_BATCH, or all
@@ -161,14 +159,12 @@ def test_own_process_recorder_threads_are_batch_scheduled(ros_context, tmp_path,
     talker = Talker(ros_context)
     try:
         with spinning(ros_context, talker):
-            wait_until(lambda: talker.pub.get_subscription_count() >= 1, 30, "the recorder")
-            talker.send(100)
-            assert talker.pub.wait_for_all_acked(Duration(seconds=10))
-            policies = _policies(proc.pid)
+            talker.deliver(100)
+            policies = thread_policies(proc.pid)
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)
     finally:
         proc.kill()
     assert proc.returncode == 0, proc.stderr.read()
-    assert policies == ({os.SCHED_BATCH} if enabled else {os.SCHED_OTHER})
+    assert policies == {(os.SCHED_BATCH if enabled else os.SCHED_OTHER, 0)}
     assert len(read_bag(folder)["/joint_states"]) == 100
