@@ -9,7 +9,8 @@ on one executor (as ``run_experiment.sh --compose`` runs the graph). The plant p
 state with a zero command carrying the state's stamp: beside the real plant node in realtime
 it gives the floor of "answered in their period" (``benchmarks.bench_realtime``). A recorder
 in its own process runs under SCHED_BATCH, as ``recorder_node`` does; ``--fifo P`` puts the
-process under SCHED_FIFO as ``run_experiment`` puts plant and controller.
+process under SCHED_FIFO as a node's ``fifo_priority`` does (not used by the benchmarks: the
+product does not use it by default).
 """
 
 from __future__ import annotations
@@ -166,7 +167,7 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--peers", type=int, default=3, help="subscribers the plant waits for")
     parser.add_argument("--fifo", type=int, default=0,
-                        help="SCHED_FIFO priority of the process, as plant and controller get")
+                        help="SCHED_FIFO priority of the process, as fifo_priority gives")
     args = parser.parse_args(argv)
     classes = {"controller": BareController, "disturbance": BareDisturbance,
                "recorder": BareRecorder, "echo": EchoController}

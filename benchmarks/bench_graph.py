@@ -6,7 +6,8 @@ same run (benchmarks.bare_graph: the same seven topics and handshake, raw bytes,
 - the full graph with recording (friction_disturbance, fpt_svd, 20 s), separate processes and
   composed: the plant's own x real time, and the ratios to 2x / 5x real time and to the limits;
 - run_experiment.sh end to end (start-up, run, shutdown, metrics), and the start-up alone: from
-  launching the script to the plant's first step.
+  launching the script to the plant's first step;
+- every run's bag holds every message (a fast run that lost some is an error, not a figure).
 
 Targets (the speed issue): separate >= 2x real time and >= 0.8 of its limit; composed >= 5x
 and >= 0.5 of its limit; a 20 s run_experiment.sh >= 1.6x (composed >= 3x); start-up <= 2 s.
@@ -23,7 +24,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from pkg_bringup.experiment import FIFO_PRIORITY
+from pkg_common.names import GRAPH_TOPICS
+from pkg_mcap.reader import read_bag
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,21 +36,20 @@ def env() -> dict:
 
 
 def bare(composed: bool, steps: int = 5000) -> float:
-    """The limit, set up as run_experiment sets up the graph: plant and controller under
-    SCHED_FIFO, a recorder of its own under SCHED_BATCH, the disturbance a step ahead."""
+    """The limit, set up as run_experiment sets up the graph: the default scheduling, a
+    recorder of its own under SCHED_BATCH, the disturbance a step ahead."""
     e = env()
     cmd = [sys.executable, "-m", "benchmarks.bare_graph"]
-    fifo = ["--fifo", str(FIFO_PRIORITY)]
     if composed:
         out = subprocess.run([*cmd, "plant", "controller", "disturbance", "recorder",
-                              "--steps", str(steps), *fifo], capture_output=True, text=True,
+                              "--steps", str(steps)], capture_output=True, text=True,
                              env=e, timeout=300).stdout
     else:
-        peers = [subprocess.Popen([*cmd, role, *(fifo if role == "controller" else [])],
+        peers = [subprocess.Popen([*cmd, role],
                                   env=e, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                  for role in ("controller", "disturbance", "recorder")]
         try:
-            out = subprocess.run([*cmd, "plant", "--steps", str(steps), *fifo],
+            out = subprocess.run([*cmd, "plant", "--steps", str(steps)],
                                  capture_output=True, text=True, env=e, timeout=300).stdout
         finally:
             for p in peers:
@@ -70,6 +71,11 @@ def experiment(compose: bool, duration: float = 20.0) -> tuple[float, float, flo
         if proc.returncode != 0:
             raise RuntimeError(proc.stderr[-2000:])
         log = (out / "logs" / ("graph.log" if compose else "plant.log")).read_text()
+        counts = read_bag(out).counts()
+    states = round(duration * 1000)
+    missing = {t: states - n for t, n in counts.items() if n < states}
+    if missing or len(counts) < len(GRAPH_TOPICS):  # a fast run that drops messages is no run
+        raise RuntimeError(f"the recorder lost messages: {missing or counts}")
     speed = float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
     first = float(re.search(r"\[INFO\] \[([\d.]+)\] \[plant\]: plant: peers present", log)
                   .group(1))

@@ -35,11 +35,12 @@ from pkg_common.names import GRAPH_TOPICS
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
 
 EXIT_BAD_PARAMETER = 2
-# In lockstep, plant and controller run under SCHED_FIFO at this priority where the machine
-# permits it: +15 % steps/s (four interleaved pairs). Not in realtime: six interleaved 10 s
-# pairs answered a median 98.3 % of periods with it and 98.0 % without, late 0.69 % and
-# 0.59 %, both ranging widely. ``--param plant:fifo_priority:=N`` (and controller:) overrides.
-FIFO_PRIORITY = 50
+# No node gets SCHED_FIFO (``fifo_priority``) by default. Plant and controller at FIFO 50 ran
+# the separate lockstep graph ~10 % faster, but nothing then holds the run back for the
+# recorder: it fell more than the publishers' 1000-message history behind and lost messages
+# (10 s runs: `exact` kept 53-63 % of them in 3 of 3 runs, `friction_disturbance` 85-94 % in
+# 2 of 4; without FIFO all 10,000 on every topic in 11 of 11). ``--param
+# plant:fifo_priority:=N`` (and controller:) still sets it.
 
 
 def _die_with_parent() -> None:
@@ -115,18 +116,17 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
         return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
 
     topics = "[" + ",".join(GRAPH_TOPICS) + "]"
-    fifo = {"fifo_priority": FIFO_PRIORITY} if sync == "lockstep" else {}
     commands = {"recorder": ["pkg_mcap.recorder_node", *common,
                              *p("recorder", output=out, topics=topics,
                                 sim_clock="true" if sync == "lockstep" else "false")],
                 "controller": ["pkg_controllers.controller_node", *common,
-                               *p("controller", law=law, **fifo)]}
+                               *p("controller", law=law)]}
     if disturbed:
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
-                            min_subscribers=len(commands), **fifo)]
+                            min_subscribers=len(commands))]
     return commands
 
 

@@ -122,19 +122,32 @@ def test_claims_that_hold_at_short_duration(tmp_path):
     assert "not measured" in report  # the scenarios that were not run say so
 
 
-@pytest.mark.parametrize("sync, expected", [("lockstep", "50"), ("realtime", None)])
-def test_lockstep_runs_plant_and_controller_under_sched_fifo(tmp_path, sync, expected):
-    """The commands run_experiment starts: fifo_priority 50 for plant and controller in
-    lockstep only; --param overrides it."""
+@pytest.mark.parametrize("sync", ["lockstep", "realtime"])
+def test_no_node_is_put_under_sched_fifo_unless_asked(tmp_path, sync):
+    """The commands run_experiment starts: no fifo_priority (SCHED_FIFO starved the recorder,
+    see the next test); --param still sets it."""
     from pkg_bringup.experiment import build_commands
 
     def fifo(args):
         found = [a.split(":=")[1] for a in args if a.startswith("fifo_priority:=")]
         return found[-1] if found else None
 
-    commands = build_commands("friction", "fpt_svd", sync, 1.0, tmp_path / "run")
-    given = {name: fifo(args) for name, args in commands.items()}
-    assert given == {"plant": expected, "controller": expected, "recorder": None}
+    commands = build_commands("friction_disturbance", "fpt_svd", sync, 1.0, tmp_path / "run")
+    assert {name: fifo(args) for name, args in commands.items()} == dict.fromkeys(
+        ("recorder", "controller", "disturbance", "plant"))
     override = build_commands("friction", "fpt_svd", sync, 1.0, tmp_path / "run",
-                              {"plant": {"fifo_priority": "0"}})
-    assert fifo(override["plant"]) == "0"
+                              {"plant": {"fifo_priority": "30"}})
+    assert fifo(override["plant"]) == "30"
+
+
+def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
+    """Nothing waits for the recorder: without a disturbance node the lockstep pair runs as
+    fast as it can, and a recorder short of CPU would fall behind the publishers' history and
+    lose messages (it did with plant and controller under SCHED_FIFO: 53-63 % kept)."""
+    proc = experiment("--scenario", "exact", "--law", "slotine_li", "--duration", 5.0,
+                      "--out", tmp_path / "run")
+    assert proc.returncode == 0, proc.stderr
+    counts = read_bag(tmp_path / "run").counts()
+    assert counts == {topic: 5000 for topic in ("/joint_states", "/joint_commands", "/clock",
+                                                "/plant/friction", "/controller/reference",
+                                                "/controller/internals")}

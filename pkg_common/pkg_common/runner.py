@@ -79,9 +79,10 @@ def apply_fifo_priority(node, priority: int) -> None:
     loop. Not permitted (no rtprio limit, no CAP_SYS_NICE): a warning, and the node runs on
     with the default scheduling.
 
-    On this two-core machine, plant and controller at SCHED_FIFO 50 ran the lockstep graph
-    15 % faster (four interleaved pairs); in realtime they did no better than without (six
-    interleaved pairs, medians 98.3 % and 98.0 % of periods answered)."""
+    Not used by default: on this two-core machine plant and controller at SCHED_FIFO 50 ran
+    the separate lockstep graph faster, but starved a recorder in its own process until it
+    lost messages (pkg_bringup.experiment); in realtime they answered no more periods in time
+    (medians of six interleaved pairs, 98.3 % and 98.0 %)."""
     problem = fifo_scheduling(priority)
     if problem is not None:
         policy = "SCHED_FIFO" if priority else "the default scheduling"

@@ -250,8 +250,8 @@ class PlantNode(Node):
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
-        for pub in (self.pub_state, self.pub_friction):
-            pub.wait_for_all_acked(Duration(seconds=2))
+        for pub in (self.pub_state, self.pub_clock, self.pub_friction):
+            pub.wait_for_all_acked(Duration(seconds=2))  # the recorder has them all
 
 
 def main(args=None):
