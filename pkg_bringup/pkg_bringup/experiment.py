@@ -189,6 +189,10 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     codes = {n.name: n.proc.returncode if n.proc else None for n in nodes}
+    recorder = next((n for n in nodes if n.name == "recorder"), None)
+    if code == 0 and recorder is not None and codes["recorder"] != 0:
+        failed, code = "recorder", 1  # e.g. messages lost: the bag is incomplete
+        log(f"experiment: FAILED: recorder exited with {codes['recorder']}:\n{recorder.tail()}")
     if created and EXIT_BAD_PARAMETER in codes.values():
         shutil.rmtree(out, ignore_errors=True)  # refused at start-up: leave nothing behind
         code = EXIT_BAD_PARAMETER

@@ -148,9 +148,11 @@ def init_context(args, name: str):
 def run_node(factory: Callable[..., Node], args=None, executor_factory=make_executor):
     """Build the node with ``factory(context=...)``, spin it, and return the exit code.
 
-    A node may expose ``done`` (an ``rclpy.task.Future`` whose result is the exit code) and
-    ``shutdown_hook()`` (called before destruction, e.g. to flush a file). A ParameterError at
-    start-up is logged without a traceback and exits with code 2, as do malformed arguments.
+    A node may expose ``done`` (an ``rclpy.task.Future`` whose result is the exit code),
+    ``shutdown_hook()`` (called before destruction, e.g. to flush a file) and ``exit_code``
+    (read after the hook: a failure found while running, when ``done`` did not give one). A
+    ParameterError at start-up is logged without a traceback and exits with code 2, as do
+    malformed arguments.
 
     SIGINT, SIGTERM and SIGHUP stop the spinning and run ``shutdown_hook`` while the context is
     still valid (so publishers can wait until the recorder acknowledged their messages); only
@@ -200,6 +202,7 @@ def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
             if hook is not None and context.ok():
                 hook()
         for node in nodes:
+            code = code or getattr(node, "exit_code", EXIT_OK)  # e.g. a recorder that lost some
             node.destroy_node()
         rclpy.try_shutdown(context=context)
         for sig, handler in previous.items():

@@ -5,7 +5,9 @@ subscribed as their publishers appear, with the durability they offer. The lab's
 offer transient-local (keep-last 1000), so what they sent while matching was still under way
 is delivered too: nothing is missed at the start of a run. Chunks are closed every
 ``flush_period`` of wall time, so a killed recorder keeps all but the last second.
-SIGINT/SIGTERM finish the file properly. In a process of its own the recorder runs under
+SIGINT/SIGTERM finish the file properly. Messages the middleware reports lost (a publisher
+dropped them from its history before they reached us) are logged as errors per topic, and the
+recorder then exits with EXIT_FAILURE. In a process of its own the recorder runs under
 SCHED_BATCH (``batch_scheduling``, :func:`pkg_common.runner.batch_scheduling`): it observes
 the graph and should not slow the lockstep round trip down.
 
@@ -25,9 +27,10 @@ from pathlib import Path
 from pkg_common.messages import graph_qos
 from pkg_common.names import CLOCK
 from pkg_common.parameters import declare, refuse
-from pkg_common.runner import batch_scheduling, run_node
+from pkg_common.runner import EXIT_FAILURE, EXIT_OK, batch_scheduling, run_node
 from pkg_common.validation import ParameterError
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
@@ -67,6 +70,8 @@ class RecorderNode(Node):
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}
+        self.lost: dict[str, int] = {}  # topic -> messages the middleware reported lost
+        self.exit_code = EXIT_OK  # run_node's, after the shutdown hook
         self._clock = self.get_clock()  # ROS time (simulated with use_sim_time)
         self._sim_clock = v["sim_clock"]
         self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
@@ -98,7 +103,21 @@ class RecorderNode(Node):
             depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.VOLATILE)
         self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos, raw=True)
+            cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos, raw=True,
+            event_callbacks=SubscriptionEventCallbacks(
+                message_lost=lambda info, topic=topic: self._on_lost(topic, info)))
+
+    def _on_lost(self, topic: str, info) -> None:
+        """The middleware reports messages that will never arrive (the publisher's history
+        dropped them before they reached us): the bag lacks them. Said at once for each
+        topic, totalled at shutdown, and the recorder then exits with EXIT_FAILURE."""
+        first = topic not in self.lost
+        self.lost[topic] = self.lost.get(topic, 0) + info.total_count_change
+        self.exit_code = EXIT_FAILURE
+        if first:
+            self.get_logger().error(f"recorder: messages on {topic} lost before they reached "
+                                    "the recorder (it fell behind the publisher's history); "
+                                    "the bag lacks them")
 
     def _discover(self) -> None:
         for topic, types in self.get_topic_names_and_types():
@@ -159,6 +178,9 @@ class RecorderNode(Node):
         self.get_logger().info(f"recorder: closed {self.bag.folder} in "
                                f"{time.monotonic() - started:.2f} s ({drained} taken at "
                                f"shutdown); messages per topic: {counts}")
+        if self.lost:
+            self.get_logger().error(f"recorder: the bag lacks {sum(self.lost.values())} "
+                                    f"message(s) the middleware reported lost: {self.lost}")
 
 
 def own_process(context) -> RecorderNode:

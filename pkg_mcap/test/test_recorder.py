@@ -168,3 +168,34 @@ def test_own_process_recorder_threads_are_batch_scheduled(ros_context, tmp_path,
     assert proc.returncode == 0, proc.stderr.read()
     assert policies == {(os.SCHED_BATCH if enabled else os.SCHED_OTHER, 0)}
     assert len(read_bag(folder)["/joint_states"]) == 100
+
+
+def test_messages_lost_before_they_arrive_are_reported_and_fail_the_recorder(ros_context,
+                                                                            tmp_path):
+    """A stopped recorder (SIGSTOP) cannot take what a shallow publisher sends meanwhile: the
+    publisher's history (10 deep) drops what the recorder has not acknowledged. The recorder
+    must say how many the middleware reported lost, on which topic, and exit non-zero;
+    recorded + reported lost = sent."""
+    folder = tmp_path / "bag"
+    proc = start_recorder(folder)
+    talker = Node("shallow_talker", context=ros_context)
+    pub = talker.create_publisher(JointState, "/joint_states", graph_qos(depth=10))
+    sent = 3000
+    try:
+        with spinning(ros_context, talker):
+            wait_until(lambda: pub.get_subscription_count() >= 1, 30, "the recorder")
+            pub.publish(joint_state(0, ("a", "b", "c"), (0, 0, 0)))
+            assert pub.wait_for_all_acked(Duration(seconds=10))
+            proc.send_signal(signal.SIGSTOP)
+            for i in range(1, sent):
+                pub.publish(joint_state(i * 1_000_000, ("a", "b", "c"), (i, 0, 0)))
+            proc.send_signal(signal.SIGCONT)
+            assert pub.wait_for_all_acked(Duration(seconds=30))
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    recorded = len(read_bag(folder)["/joint_states"])
+    lost = [line for line in err.splitlines() if "reported lost" in line]
+    assert recorded < sent and proc.returncode == 1, (recorded, err[-2000:])
+    assert lost and f"'/joint_states': {sent - recorded}" in lost[0], (recorded, lost)
