@@ -149,15 +149,24 @@ class BareRecorder(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
         self.count = 0
-        for topic in (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE, REFERENCE,
-                      INTERNALS):
-            self.create_subscription(JointState, topic, self.on_message,
-                                     graph_qos(10000, transient_local=True), raw=True)
-        self.create_subscription(Clock, CLOCK, self.on_message,
-                                 graph_qos(10000, transient_local=True), raw=True)
+        # As recorder_node: subscriptions of a node no executor spins (their callback is
+        # never called), polled every 20 ms.
+        self.reader = Node("recorder_reader", context=self.context)
+        qos = graph_qos(10000, transient_local=True)
+        self.subs = [self.reader.create_subscription(JointState, topic, print, qos, raw=True)
+                     for topic in (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE,
+                                   REFERENCE, INTERNALS)]
+        self.subs.append(self.reader.create_subscription(Clock, CLOCK, print, qos, raw=True))
+        self.create_timer(0.02, self.drain)
 
-    def on_message(self, data):
-        self.count += 1
+    def drain(self):
+        for sub in self.subs:
+            while True:
+                with sub.handle:
+                    result = sub.handle.take_message(sub.msg_type, sub.raw)
+                if result is None or result[0] is None:
+                    break
+                self.count += 1
 
 
 def main(argv=None) -> int:

@@ -1,6 +1,11 @@
 """recorder_node: writes every topic (or ``topics``) of the graph to a rosbag2 MCAP bag.
 
-Raw subscriptions: the CDR bytes go into the file as they arrive, never re-encoded. Topics are
+Raw subscriptions, polled: every ``drain_period`` (20 ms) the recorder takes all that the
+middleware holds for it, and the CDR bytes go into the file as they are, never re-encoded. A
+callback per message woke the recorder's executor seven times a lockstep step; polled, the
+graph ran 5-15 % faster (9 of 10 interleaved pairs of 10 s runs, no message lost). The
+subscriptions belong to a second node that no executor spins, so that only the drain takes
+from them; their sample-lost events are handed to the recorder node itself. Topics are
 subscribed as their publishers appear, with the durability they offer. The lab's nodes all
 offer transient-local (keep-last 1000), so what they sent while matching was still under way
 is delivered too: nothing is missed at the start of a run. Chunks are closed every
@@ -11,10 +16,10 @@ recorder then exits with EXIT_FAILURE. In a process of its own the recorder runs
 SCHED_BATCH (``batch_scheduling``, :func:`pkg_common.runner.batch_scheduling`): it observes
 the graph and should not slow the lockstep round trip down.
 
-log_time is the time of receipt: the node's ROS clock, or with ``sim_clock:=true`` the newest
-simulated time the recorded messages themselves carry (the /clock stamps and header stamps it
-records), so that a lockstep run's bag is on simulated time without a second /clock
-subscription for a time source.
+log_time is the time of receipt: the middleware's receive timestamp (system time), or with
+``sim_clock:=true`` the newest simulated time the recorded messages themselves carry (the
+/clock stamps and header stamps it records), so that a lockstep run's bag is on simulated time
+without a second /clock subscription for a time source.
 """
 
 from __future__ import annotations
@@ -70,19 +75,17 @@ class RecorderNode(Node):
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}
+        # never added to an executor: its subscriptions are only taken from by drain()
+        self._reader = Node(f"{self.get_name()}_reader", context=self.context)
         self.lost: dict[str, int] = {}  # topic -> messages the middleware reported lost
         self.exit_code = EXIT_OK  # run_node's, after the shutdown hook
-        self._clock = self.get_clock()  # ROS time (simulated with use_sim_time)
         self._sim_clock = v["sim_clock"]
         self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(v["discovery_period"], self._discover, clock=wall)
         self.create_timer(v["flush_period"], self.bag.flush, clock=wall)
-        # The EventsExecutor can lose or merge an event (1 message in 20,000 was left behind):
-        # a drain every drain_period takes what is waiting. Draining after every callback
-        # instead cost an extra take per message, ~8 % of a composed lockstep run.
-        self.create_timer(v["drain_period"], self.drain, clock=wall)
+        self.create_timer(v["drain_period"], self.drain, clock=wall)  # takes every message
         self._discover()
         self.batch_scheduling = v["batch_scheduling"]
         self.get_logger().info(f"recorder: writing {self.bag.folder}")
@@ -102,10 +105,14 @@ class RecorderNode(Node):
         qos = graph_qos(RECORDER_DEPTH, transient_local=transient) if reliable else QoSProfile(
             depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.VOLATILE)
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            cls, topic, lambda data, topic=topic: self._on_message(topic, data), qos, raw=True,
+        sub = self._reader.create_subscription(
+            cls, topic, lambda data: None, qos, raw=True,  # never called: drain() takes
             event_callbacks=SubscriptionEventCallbacks(
                 message_lost=lambda info, topic=topic: self._on_lost(topic, info)))
+        for handler in sub.event_handlers:  # the lost events run on the spun node
+            self._reader.remove_waitable(handler)
+            self.add_waitable(handler)
+        self.subscriptions_by_topic[topic] = sub
 
     def _on_lost(self, topic: str, info) -> None:
         """The middleware reports messages that will never arrive (the publisher's history
@@ -134,9 +141,9 @@ class RecorderNode(Node):
             if offered:
                 self._subscribe(topic, types[0], offered)
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        """Write one message: publish_time = its header stamp; log_time = now (the ROS
-        clock, or with sim_clock the newest stamp recorded so far)."""
+    def _on_message(self, topic: str, data: bytes, received_ns: int) -> None:
+        """Write one message: publish_time = its header stamp; log_time = when the middleware
+        received it (or with sim_clock the newest stamp recorded so far)."""
         stamp = None
         if self._headers.get(topic) or topic == CLOCK:
             try:
@@ -148,11 +155,11 @@ class RecorderNode(Node):
                 self._sim_ns = stamp
             log_time = self._sim_ns
         else:
-            log_time = self._clock.now().nanoseconds
+            log_time = received_ns
         self.bag.write(topic, data, log_time, stamp if topic != CLOCK else None)
 
     def _take_all(self, topic: str, sub) -> int:
-        """Take every message waiting on ``sub``, whether or not its event reached us."""
+        """Take every message waiting on ``sub``."""
         taken = 0
         while True:
             try:
@@ -162,12 +169,21 @@ class RecorderNode(Node):
                 return taken
             if result is None or result[0] is None:
                 return taken
-            self._on_message(topic, result[0])
+            self._on_message(topic, result[0], result[1]["received_timestamp"])
             taken += 1
 
     def drain(self) -> int:
-        """Take what the middleware already holds for us; returns how many were taken."""
+        """Take what the middleware holds for us (every drain_period, and at shutdown);
+        returns how many were taken."""
         return sum(self._take_all(t, s) for t, s in self.subscriptions_by_topic.items())
+
+    def destroy_node(self) -> None:
+        for sub in self.subscriptions_by_topic.values():
+            for handler in sub.event_handlers:  # back to their own node, which destroys them
+                self.remove_waitable(handler)
+                self._reader.add_waitable(handler)
+        self._reader.destroy_node()
+        super().destroy_node()
 
     def shutdown_hook(self) -> None:
         started = time.monotonic()

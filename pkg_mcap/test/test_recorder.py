@@ -2,6 +2,7 @@
 
 import os
 import signal
+import time
 
 import numpy as np
 import pytest
@@ -82,7 +83,9 @@ def test_sigint_and_sigterm_finish_the_file(ros_context, tmp_path, sig):
     talker = Talker(ros_context)
     try:
         with spinning(ros_context, talker):
+            before = time.time_ns()
             talker.deliver(500)
+            after = time.time_ns()
         proc.send_signal(sig)
         proc.wait(timeout=30)
     finally:
@@ -90,6 +93,10 @@ def test_sigint_and_sigterm_finish_the_file(ros_context, tmp_path, sig):
     assert proc.returncode == 0, proc.stderr.read()
     bag = read_bag(folder)
     assert not bag.truncated and len(bag["/joint_states"]) == 500
+    # log_time: when the middleware received each message (system time), not when taken
+    log_time = bag["/joint_states"].log_time
+    assert before <= log_time.min() and log_time.max() <= after
+    assert np.all(np.diff(log_time) >= 0)
     with Reader(folder) as reader:
         assert reader.message_count == 500
 
