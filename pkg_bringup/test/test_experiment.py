@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pkg_common.names import DISTURBANCE, GRAPH_TOPICS
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.laws import ControllerConfig, make_law
 from pkg_disturbance.profiles import DisturbanceConfig, make_profile
@@ -148,6 +149,4 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
                       "--out", tmp_path / "run")
     assert proc.returncode == 0, proc.stderr
     counts = read_bag(tmp_path / "run").counts()
-    assert counts == {topic: 5000 for topic in ("/joint_states", "/joint_commands", "/clock",
-                                                "/plant/friction", "/controller/reference",
-                                                "/controller/internals")}
+    assert counts == {topic: 5000 for topic in GRAPH_TOPICS if topic != DISTURBANCE}

@@ -44,7 +44,10 @@ from .cdr import CdrError, stamp_ns
 from .msgdefs import DefinitionError, has_header
 
 SKIPPED = {"/rosout", "/parameter_events"}
-RECORDER_DEPTH = 10000  # recorded only when asked for by name
+RECORDER_DEPTH = 10000  # messages a topic's reader holds between two drains
+# A drain must come before a topic's reader is full: the composed bare graph reaches 15,000
+# messages a second on one topic, 10,000 in 0.67 s; a reader that overflows drops silently.
+DRAIN_PERIOD_MAX = 0.1  # [s]
 
 
 def message_class(type_name: str):
@@ -65,6 +68,10 @@ class RecorderNode(Node):
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:
                 raise ParameterError(name, v[name], "must be > 0 s")
+        if v["drain_period"] > DRAIN_PERIOD_MAX:
+            raise ParameterError("drain_period", v["drain_period"],
+                                 f"must be <= {DRAIN_PERIOD_MAX} s (the readers hold "
+                                 f"{RECORDER_DEPTH} messages a topic between drains)")
         if v["compression"] not in ("zstd", "lz4", "none"):
             raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
         output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")

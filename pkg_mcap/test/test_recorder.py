@@ -14,6 +14,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 from rostest_util import (
     record_lockstep_run,
+    run_module,
     spinning,
     start_module,
     thread_policies,
@@ -175,6 +176,14 @@ def test_own_process_recorder_threads_are_batch_scheduled(ros_context, tmp_path,
     assert proc.returncode == 0, proc.stderr.read()
     assert policies == {(os.SCHED_BATCH if enabled else os.SCHED_OTHER, 0)}
     assert len(read_bag(folder)["/joint_states"]) == 100
+
+
+@pytest.mark.parametrize("arg", ["drain_period:=0.0", "drain_period:=0.5"])
+def test_a_drain_period_out_of_range_exits_2(ros_domain, tmp_path, arg):
+    proc = run_module("pkg_mcap.recorder_node", "-p", f"output:={tmp_path / 'bag'}", "-p", arg,
+                      timeout=30)
+    assert proc.returncode == 2 and "'drain_period'" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
 
 
 def test_messages_lost_before_they_arrive_are_reported_and_fail_the_recorder(ros_context,
