@@ -8,9 +8,10 @@ import sys
 from pathlib import Path
 
 import pytest
+from pkg_common.runner import set_default_environment
 
 ROOT = Path(__file__).resolve().parent
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+set_default_environment()  # localhost discovery and the lab's Fast DDS profile, as every node
 os.environ.setdefault("MPLBACKEND", "Agg")
 _rng = random.Random(int.from_bytes(os.urandom(8), "little"))
 sys.path.insert(0, str(ROOT / "tests"))

@@ -150,3 +150,5 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
     assert proc.returncode == 0, proc.stderr
     counts = read_bag(tmp_path / "run").counts()
     assert counts == {topic: 5000 for topic in GRAPH_TOPICS if topic != DISTURBANCE}
+    for log in (tmp_path / "run" / "logs").glob("*.log"):  # the lab's Fast DDS profile read
+        assert "XMLPARSER" not in log.read_text(), log

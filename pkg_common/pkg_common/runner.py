@@ -6,6 +6,7 @@ import os
 import signal
 import sys
 import threading
+from pathlib import Path
 from typing import Callable
 
 import rclpy
@@ -18,11 +19,20 @@ from .validation import ParameterError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETER = 0, 1, 2
 EXECUTORS = ("events", "single")
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
 
 
 def set_default_environment() -> None:
-    """Localhost discovery unless the user chose otherwise (DESIGN: Runtime)."""
+    """Localhost discovery unless the user chose otherwise (DESIGN: Runtime), and the lab's
+    Fast DDS profile unless the user names a profiles file of their own (Fast DDS 2.14 reads
+    only FASTRTPS_DEFAULT_PROFILES_FILE). The profile (``fastdds_profile.xml``, which says why)
+    lets a reliable writer's NACK-suppression timer run 5 ms instead of firing, and waking the
+    event thread, once per sample and reader: the separate lockstep graph 7-26 % faster (five
+    interleaved pairs of 10 s runs, every message recorded)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not os.environ.get(PROFILES_VARIABLE):
+        os.environ[PROFILES_VARIABLE] = str(FASTDDS_PROFILE)
 
 
 def make_executor(context):
