@@ -5,6 +5,7 @@ import random
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -152,3 +153,32 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
     assert counts == {topic: 5000 for topic in GRAPH_TOPICS if topic != DISTURBANCE}
     for log in (tmp_path / "run" / "logs").glob("*.log"):  # the lab's Fast DDS profile read
         assert "XMLPARSER" not in log.read_text(), log
+
+
+def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
+    """The publishers keep 10,000 messages: a recorder that stops receiving for 1 s (here
+    SIGSTOP; on a loaded machine, not being scheduled) catches up from their history once it
+    runs again. With 1,000 kept, the same stall lost about 1,900 messages a topic."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
+                             "--scenario", "friction_disturbance", "--law", "fpt_svd",
+                             "--duration", "10", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=private_env())
+    try:
+        plant_log = out / "logs" / "plant.log"
+        wait_until(lambda: plant_log.exists() and "starting" in plant_log.read_text(), 60,
+                   "the plant to start")
+        found = subprocess.run(["pgrep", "-f", f"recorder_node.*output:={out}"],
+                               capture_output=True, text=True)
+        recorder = int(found.stdout.split()[0])
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            threading.Event().wait(1.0)  # the stall under test, not a synchronisation
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        _, stderr = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert read_bag(out).counts() == {topic: 10001 if topic == DISTURBANCE else 10000
+                                      for topic in GRAPH_TOPICS}

@@ -11,8 +11,11 @@ from sensor_msgs.msg import JointState
 from .names import JOINT_NAMES
 
 
-def graph_qos(depth: int = 1000, transient_local: bool = False) -> QoSProfile:
-    """Reliable, keep-last ``depth``: the lockstep graph must not drop a message."""
+def graph_qos(depth: int = 10000, transient_local: bool = False) -> QoSProfile:
+    """Reliable, keep-last ``depth``: the lockstep graph must not drop a message. Nothing in
+    the handshake waits for the recorder, so the publishers' history is its margin: 10,000
+    messages, seconds of the fastest separate run (a recorder stopped for 1 s lost about 1,900
+    messages a topic with 1,000 kept, none with 10,000; test_experiment)."""
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,

@@ -7,7 +7,7 @@ graph ran 5-15 % faster (9 of 10 interleaved pairs of 10 s runs, no message lost
 subscriptions belong to a second node that no executor spins, so that only the drain takes
 from them; their sample-lost events are handed to the recorder node itself. Topics are
 subscribed as their publishers appear, with the durability they offer. The lab's nodes all
-offer transient-local (keep-last 1000), so what they sent while matching was still under way
+offer transient-local (keep-last 10,000), so what they sent while matching was still under way
 is delivered too: nothing is missed at the start of a run. Chunks are closed every
 ``flush_period`` of wall time, so a killed recorder keeps all but the last second.
 SIGINT/SIGTERM finish the file properly. Messages the middleware reports lost (a publisher
