@@ -1,17 +1,20 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
   The lab's Fast DDS profile (pkg_common.runner.set_default_environment loads it unless
-  FASTRTPS_DEFAULT_PROFILES_FILE or FASTDDS_DEFAULT_PROFILES_FILE is already set).
+  FASTRTPS_DEFAULT_PROFILES_FILE is already set).
 
-  One setting. A reliable writer re-arms its "NACK suppression" timer for every sample it sends
-  to a reader in another process; with the default duration of 0 the timer fires at once, so
+  Two settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample it
+  sends to a reader in another process; with the default duration of 0 the timer fires at once, so
   every sample to every such reader wakes the participant's event thread (eleven wake-ups a
   lockstep step in this graph; py-spy put that notify in a quarter of the controller's active
   time). A timer that is still armed is not re-armed, so with 5 ms the event thread wakes at
   most every 5 ms per reader. The cost: a NACK for a sample sent less than 5-10 ms ago is
   ignored, so repairing a lost sample (reliable delivery) may take that much longer; the
-  writers keep 1000 samples, several hundred milliseconds of the fastest run.
-  QoS policies (reliability, durability, history, depth) still come from ROS.
+  writers keep 10,000 samples, seconds of the fastest separate run.
+  (2) A reader's history holds at most Fast DDS's resource limit of 5,000 samples, whatever
+  depth ROS asks for: the recorder's readers (20,000 deep, drained every 20 ms) would refuse
+  or overwrite what a publisher re-sends after a stall. 20,000 lets every reader hold its depth.
+  The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="adaptive_control_lab_writer" is_default_profile="true">
@@ -22,4 +25,12 @@
       </nackSupressionDuration>
     </times>
   </data_writer>
+  <data_reader profile_name="adaptive_control_lab_reader" is_default_profile="true">
+    <topic>
+      <resourceLimitsQos>
+        <max_samples>20000</max_samples>
+        <max_samples_per_instance>20000</max_samples_per_instance>
+      </resourceLimitsQos>
+    </topic>
+  </data_reader>
 </profiles>

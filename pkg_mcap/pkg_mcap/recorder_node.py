@@ -44,10 +44,42 @@ from .cdr import CdrError, stamp_ns
 from .msgdefs import DefinitionError, has_header
 
 SKIPPED = {"/rosout", "/parameter_events"}
-RECORDER_DEPTH = 10000  # messages a topic's reader holds between two drains
+# Messages a topic's reader holds between two drains: twice a publisher's history, so that
+# what a publisher re-sends after a stall fits (the lab's Fast DDS profile raises the reader
+# resource limit to match; Fast DDS's own default caps every reader at 5,000).
+RECORDER_DEPTH = 20000
 # A drain must come before a topic's reader is full: the composed bare graph reaches 15,000
-# messages a second on one topic, 10,000 in 0.67 s; a reader that overflows drops silently.
+# messages a second on one topic, 20,000 in 1.3 s. A reader that overflows drops the oldest
+# without a lost event; the sequence check (SequenceCheck) still finds them.
 DRAIN_PERIOD_MAX = 0.1  # [s]
+
+
+class SequenceCheck:
+    """The publication sequence numbers of one topic's messages as they are taken. A number
+    skipped is a message the bag lacks, whatever lost it: the middleware (which may also
+    report it lost), or a reader history that overflowed (which reports nothing). Numbers are
+    per publisher and the middleware does not say whose a message is, so a topic whose numbers
+    ever go back (a second publisher, or one restarted) is not checked."""
+
+    __slots__ = ("last", "skipped", "several")
+
+    def __init__(self):
+        self.last = None  # the last number taken
+        self.skipped = 0  # numbers never taken between the first and the last
+        self.several = False  # the numbers went back: more than one publisher
+
+    def see(self, number: int) -> None:
+        last = self.last
+        if last is not None:
+            if number > last + 1:
+                self.skipped += number - last - 1
+            elif number <= last:
+                self.several = True
+        self.last = number
+
+    @property
+    def missing(self) -> int:
+        return 0 if self.several else self.skipped
 
 
 def message_class(type_name: str):
@@ -85,6 +117,7 @@ class RecorderNode(Node):
         # never added to an executor: its subscriptions are only taken from by drain()
         self._reader = Node(f"{self.get_name()}_reader", context=self.context)
         self.lost: dict[str, int] = {}  # topic -> messages the middleware reported lost
+        self.sequences: dict[str, SequenceCheck] = {}
         self.exit_code = EXIT_OK  # run_node's, after the shutdown hook
         self._sim_clock = v["sim_clock"]
         self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
@@ -119,6 +152,7 @@ class RecorderNode(Node):
         for handler in sub.event_handlers:  # the lost events run on the spun node
             self._reader.remove_waitable(handler)
             self.add_waitable(handler)
+        self.sequences[topic] = SequenceCheck()
         self.subscriptions_by_topic[topic] = sub
 
     def _on_lost(self, topic: str, info) -> None:
@@ -167,7 +201,7 @@ class RecorderNode(Node):
 
     def _take_all(self, topic: str, sub) -> int:
         """Take every message waiting on ``sub``."""
-        taken = 0
+        taken, check = 0, self.sequences[topic]
         while True:
             try:
                 with sub.handle:
@@ -176,7 +210,11 @@ class RecorderNode(Node):
                 return taken
             if result is None or result[0] is None:
                 return taken
-            self._on_message(topic, result[0], result[1]["received_timestamp"])
+            info = result[1]
+            number = info.get("publication_sequence_number")
+            if number is not None:  # None: an rmw that does not number them
+                check.see(number)
+            self._on_message(topic, result[0], info["received_timestamp"])
             taken += 1
 
     def drain(self) -> int:
@@ -204,6 +242,12 @@ class RecorderNode(Node):
         if self.lost:
             self.get_logger().error(f"recorder: the bag lacks {sum(self.lost.values())} "
                                     f"message(s) the middleware reported lost: {self.lost}")
+        skipped = {t: c.missing for t, c in self.sequences.items() if c.missing}
+        if skipped:
+            self.exit_code = EXIT_FAILURE
+            self.get_logger().error(
+                f"recorder: the bag lacks {sum(skipped.values())} message(s) whose publication "
+                f"sequence numbers were skipped: {skipped}")
 
 
 def own_process(context) -> RecorderNode:

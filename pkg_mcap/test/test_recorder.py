@@ -215,3 +215,60 @@ def test_messages_lost_before_they_arrive_are_reported_and_fail_the_recorder(ros
     lost = [line for line in err.splitlines() if "reported lost" in line]
     assert recorded < sent and proc.returncode == 1, (recorded, err[-2000:])
     assert lost and f"'/joint_states': {sent - recorded}" in lost[0], (recorded, lost)
+    skipped = [line for line in err.splitlines() if "sequence numbers were skipped" in line]
+    assert skipped and f"'/joint_states': {sent - recorded}" in skipped[0], (recorded, skipped)
+
+
+def test_messages_a_full_reader_overwrote_are_found_by_their_sequence_numbers(ros_context,
+                                                                              tmp_path):
+    """A topic's reader holds RECORDER_DEPTH messages between drains and then drops the
+    oldest without any lost event. Here 100 messages are drained, then depth + 5,000 arrive
+    before the next drain (the publisher, in the same process, keeps them all): the bag lacks
+    5,000, and the recorder must say so from the skipped publication sequence numbers and exit
+    non-zero. The same check counts nothing when two publishers share a topic."""
+    from pkg_common.runner import EXIT_FAILURE
+    from pkg_mcap.recorder_node import RECORDER_DEPTH, RecorderNode
+    from rclpy.parameter import Parameter
+
+    talker = Node("deep_talker", context=ros_context)
+    pub = talker.create_publisher(JointState, "/joint_states", graph_qos(RECORDER_DEPTH * 2))
+    recorder = RecorderNode(context=ros_context, parameter_overrides=[
+        Parameter("output", value=str(tmp_path / "bag")),
+        Parameter("topics", value=["/joint_states"])])  # never spun: drain() by hand
+
+    def subscribed():
+        recorder._discover()
+        return pub.get_subscription_count() >= 1
+
+    def recorded(count):  # a drain, as the recorder's timer would make it
+        recorder.drain()
+        return recorder.bag.topics["/joint_states"].count >= count
+
+    try:
+        wait_until(subscribed, 30, "the recorder to subscribe")
+        message = joint_state(0, ("a", "b", "c"), (0, 0, 0))
+        for _ in range(100):
+            pub.publish(message)
+        wait_until(lambda: recorded(100), 30, "the first 100")
+        for _ in range(RECORDER_DEPTH + 5000):
+            pub.publish(message)
+        # with Fast DDS's default reader limit (5,000) this never comes: the profile's 20,000
+        wait_until(lambda: recorded(100 + RECORDER_DEPTH), 60, "the last RECORDER_DEPTH")
+        recorder.shutdown_hook()
+        assert recorder.sequences["/joint_states"].missing == 5000
+        assert recorder.exit_code == EXIT_FAILURE
+    finally:
+        recorder.destroy_node()
+        talker.destroy_node()
+    assert read_bag(tmp_path / "bag").counts() == {"/joint_states": 100 + RECORDER_DEPTH}
+
+
+def test_the_sequence_check_counts_gaps_of_one_publisher_only():
+    from pkg_mcap.recorder_node import SequenceCheck
+
+    one, two = SequenceCheck(), SequenceCheck()
+    for number in (1, 2, 5, 6, 9):
+        one.see(number)
+    for number in (1, 2, 1, 3, 2, 7):  # two publishers interleaved: numbers go back
+        two.see(number)
+    assert (one.missing, two.missing) == (4, 0)
