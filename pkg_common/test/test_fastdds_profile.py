@@ -29,14 +29,20 @@ CONTROL = """<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def test_the_profile_sets_only_the_nack_suppression_of_every_writer():
-    profiles = ET.parse(FASTDDS_PROFILE).getroot()
-    (writer,) = list(profiles)
+def test_the_profile_sets_the_writers_nack_suppression_and_the_readers_limit_only():
+    writer, reader = list(ET.parse(FASTDDS_PROFILE).getroot())
     assert writer.tag == NS + "data_writer" and writer.get("is_default_profile") == "true"
     (times,) = list(writer)  # no <qos>: reliability, durability and history stay ROS's
     (duration,) = list(times)
     assert times.tag == NS + "times" and duration.tag == NS + "nackSupressionDuration"
     assert {e.tag[len(NS):]: int(e.text) for e in duration} == {"sec": 0, "nanosec": 5_000_000}
+    assert reader.tag == NS + "data_reader" and reader.get("is_default_profile") == "true"
+    (topic,) = list(reader)
+    (limits,) = list(topic)
+    assert limits.tag == NS + "resourceLimitsQos"
+    # the recorder's readers are 20,000 deep (its overwrite test fails under a lower limit)
+    assert {e.tag[len(NS):]: int(e.text) for e in limits} == {
+        "max_samples": 20000, "max_samples_per_instance": 20000}
 
 
 def test_every_node_loads_it_unless_the_user_names_a_file(monkeypatch, tmp_path):
