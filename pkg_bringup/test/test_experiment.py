@@ -182,3 +182,36 @@ def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
     assert proc.returncode == 0, stderr
     assert read_bag(out).counts() == {topic: 10001 if topic == DISTURBANCE else 10000
                                       for topic in GRAPH_TOPICS}
+
+
+def test_messages_the_recorder_never_acknowledged_fail_the_run(tmp_path):
+    """A recorder stopped from the start of the run until after the plant's last step never
+    acknowledges: the plant (which waits for the acknowledgements at shutdown) says which
+    topics, exits 1, and the run fails, whatever the bag then holds."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
+                             "--scenario", "friction", "--law", "slotine_li",
+                             "--duration", "3", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=private_env())
+    plant_log = out / "logs" / "plant.log"
+
+    def plant_logged(text):
+        return plant_log.exists() and text in plant_log.read_text()
+
+    try:
+        wait_until(lambda: plant_logged("starting"), 60, "the plant to start")
+        found = subprocess.run(["pgrep", "-f", f"recorder_node.*output:={out}"],
+                               capture_output=True, text=True)
+        recorder = int(found.stdout.split()[0])
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            wait_until(lambda: plant_logged("not acknowledged"), 120,
+                       "the plant to report what was not acknowledged")
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        _, stderr = proc.communicate(timeout=180)
+    finally:
+        proc.kill()
+    assert proc.returncode == 1, stderr
+    assert "FAILED: plant: exited with 1" in stderr, stderr
+    assert "/joint_states" in plant_log.read_text().split("not acknowledged")[0]

@@ -3,7 +3,7 @@
   The lab's Fast DDS profile (pkg_common.runner.set_default_environment loads it unless
   FASTRTPS_DEFAULT_PROFILES_FILE is already set).
 
-  Two settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample it
+  Three settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample it
   sends to a reader in another process; with the default duration of 0 the timer fires at once, so
   every sample to every such reader wakes the participant's event thread (eleven wake-ups a
   lockstep step in this graph; py-spy put that notify in a quarter of the controller's active
@@ -11,7 +11,12 @@
   most every 5 ms per reader. The cost: a NACK for a sample sent less than 5-10 ms ago is
   ignored, so repairing a lost sample (reliable delivery) may take that much longer; the
   writers keep 10,000 samples, seconds of the fastest separate run.
-  (2) A reader's history holds at most Fast DDS's resource limit of 5,000 samples, whatever
+  (2) A writer announces what it sent (a heartbeat, which readers acknowledge) with a sample
+  only every so many bytes until its history is full, and otherwise every heartbeatPeriod:
+  3 s by default. At shutdown each node waits until its messages are acknowledged (2 s at
+  most; a recorder that lacks some fails the run), so a short run's last messages waited for
+  the next periodic heartbeat and the wait timed out. 100 ms: acknowledged within it.
+  (3) A reader's history holds at most Fast DDS's resource limit of 5,000 samples, whatever
   depth ROS asks for: the recorder's readers (20,000 deep, drained every 20 ms) would refuse
   or overwrite what a publisher re-sends after a stall. 20,000 lets every reader hold its depth.
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
@@ -19,6 +24,10 @@
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="adaptive_control_lab_writer" is_default_profile="true">
     <times>
+      <heartbeatPeriod>
+        <sec>0</sec>
+        <nanosec>100000000</nanosec>
+      </heartbeatPeriod>
       <nackSupressionDuration>
         <sec>0</sec>
         <nanosec>5000000</nanosec>

@@ -105,6 +105,24 @@ def apply_fifo_priority(node, priority: int) -> None:
                                f"{priority}")
 
 
+def wait_acknowledged(node, publishers, timeout_s: float = 2.0) -> list[str]:
+    """At shutdown: wait until every reliable subscriber acknowledged every message of
+    ``publishers``. The topics where that did not happen within ``timeout_s`` each are logged
+    as an error and set ``node.exit_code`` to EXIT_FAILURE: a subscriber that stopped receiving
+    (a recorder stalled for seconds: DDS may stop delivering to it without reporting any
+    loss) lacks messages that nothing else would tell of. Returns those topics."""
+    from rclpy.duration import Duration
+
+    unacknowledged = [pub.topic_name for pub in publishers
+                      if not pub.wait_for_all_acked(Duration(seconds=timeout_s))]
+    if unacknowledged:
+        node.exit_code = EXIT_FAILURE
+        node.get_logger().error(
+            f"{node.get_name()}: messages on {', '.join(unacknowledged)} not acknowledged by "
+            f"every subscriber within {timeout_s} s: a recorder among them lacks some")
+    return unacknowledged
+
+
 def _node_name(factory) -> str:
     return getattr(factory, "NODE_NAME", getattr(factory, "__name__", "node"))
 

@@ -29,13 +29,14 @@ CONTROL = """<?xml version="1.0" encoding="UTF-8" ?>
 """
 
 
-def test_the_profile_sets_the_writers_nack_suppression_and_the_readers_limit_only():
+def test_the_profile_sets_two_writer_times_and_the_readers_limit_only():
     writer, reader = list(ET.parse(FASTDDS_PROFILE).getroot())
     assert writer.tag == NS + "data_writer" and writer.get("is_default_profile") == "true"
     (times,) = list(writer)  # no <qos>: reliability, durability and history stay ROS's
-    (duration,) = list(times)
-    assert times.tag == NS + "times" and duration.tag == NS + "nackSupressionDuration"
-    assert {e.tag[len(NS):]: int(e.text) for e in duration} == {"sec": 0, "nanosec": 5_000_000}
+    assert times.tag == NS + "times"
+    assert {d.tag[len(NS):]: {e.tag[len(NS):]: int(e.text) for e in d} for d in times} == {
+        "heartbeatPeriod": {"sec": 0, "nanosec": 100_000_000},
+        "nackSupressionDuration": {"sec": 0, "nanosec": 5_000_000}}
     assert reader.tag == NS + "data_reader" and reader.get("is_default_profile") == "true"
     (topic,) = list(reader)
     (limits,) = list(topic)

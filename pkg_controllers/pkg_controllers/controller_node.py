@@ -11,10 +11,9 @@ from __future__ import annotations
 from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import INTERNALS, JOINT_COMMANDS, JOINT_NAMES, JOINT_STATES, REFERENCE
 from pkg_common.parameters import accept, declare, refuse
-from pkg_common.runner import EXIT_OK, apply_fifo_priority, run_node
+from pkg_common.runner import EXIT_OK, apply_fifo_priority, run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -106,8 +105,7 @@ class ControllerNode(Node):
         self.pub_internals.publish(wire.encode(stamp, (1.0, *out.internals.values())))
 
     def shutdown_hook(self) -> None:
-        for pub in (self.pub_command, self.pub_reference, self.pub_internals):
-            pub.wait_for_all_acked(Duration(seconds=2))  # the recorder has them all
+        wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals))
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}")
 
 

@@ -14,10 +14,9 @@ import numpy as np
 from pkg_common.messages import graph_qos
 from pkg_common.names import CLOCK, DISTURBANCE, JOINT_NAMES, JOINT_STATES
 from pkg_common.parameters import declare, refuse
-from pkg_common.runner import run_node
+from pkg_common.runner import run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, header_stamp_ns
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -102,7 +101,7 @@ class DisturbanceNode(Node):
         self._last_state = stamp_ns
 
     def shutdown_hook(self) -> None:
-        self.pub.wait_for_all_acked(Duration(seconds=2))
+        wait_acknowledged(self, (self.pub,))
         self.get_logger().info(f"disturbance: {self.published} messages published")
 
 

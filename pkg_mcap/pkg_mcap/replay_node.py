@@ -22,12 +22,11 @@ import time
 from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_common.names import CLOCK, JOINT_COMMANDS, JOINT_STATES
 from pkg_common.parameters import declare, refuse
-from pkg_common.runner import EXIT_FAILURE, EXIT_OK, run_node
+from pkg_common.runner import EXIT_FAILURE, EXIT_OK, run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import encode_clock
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
@@ -133,11 +132,10 @@ class ReplayNode(Node):
         if due and self.clock_pub is not None:
             self.clock_pub.publish(encode_clock(due[-1].log_time))
         if self.player.finished:
-            for pub in [*self.pubs.values(), self.clock_pub]:
-                if pub is not None:
-                    pub.wait_for_all_acked(Duration(seconds=2))
+            pubs = [p for p in (*self.pubs.values(), self.clock_pub) if p is not None]
+            unacknowledged = wait_acknowledged(self, pubs)
             self.get_logger().info(f"replay: done, {self.player.published} messages published")
-            self.done.set_result(EXIT_OK)
+            self.done.set_result(EXIT_FAILURE if unacknowledged else EXIT_OK)
 
     # ---- lockstep regression -------------------------------------------------------------
     def _setup_lockstep(self, v) -> None:

@@ -21,10 +21,15 @@ from pkg_common.names import (
     JOINT_STATES,
 )
 from pkg_common.parameters import accept, declare, refuse
-from pkg_common.runner import EXIT_FAILURE, EXIT_OK, apply_fifo_priority, run_node
+from pkg_common.runner import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    apply_fifo_priority,
+    run_node,
+    wait_acknowledged,
+)
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite, encode_clock
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
@@ -250,8 +255,7 @@ class PlantNode(Node):
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
-        for pub in (self.pub_state, self.pub_clock, self.pub_friction):
-            pub.wait_for_all_acked(Duration(seconds=2))  # the recorder has them all
+        wait_acknowledged(self, (self.pub_state, self.pub_clock, self.pub_friction))
 
 
 def main(args=None):
