@@ -57,6 +57,7 @@ class Node:
     args: list
     log: Path
     proc: subprocess.Popen | None = None
+    interrupted: bool = False  # SIGINT sent: a second one would kill it mid-shutdown
 
     def start(self, env) -> None:
         with open(self.log, "w") as handle:  # the child keeps its own descriptor
@@ -70,7 +71,11 @@ class Node:
         return "\n".join("    " + line for line in text[-lines:])
 
     def interrupt(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
+        """SIGINT, once: a node that got one is shutting down (waiting for its messages to be
+        acknowledged); a second would end it with KeyboardInterrupt after its handler is gone
+        (exit -2, seen in 1 of 6 runs)."""
+        if self.proc is not None and self.proc.poll() is None and not self.interrupted:
+            self.interrupted = True
             self.proc.send_signal(signal.SIGINT)
 
     def stop(self, timeout: float) -> int | None:

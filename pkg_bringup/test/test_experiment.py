@@ -215,3 +215,27 @@ def test_messages_the_recorder_never_acknowledged_fail_the_run(tmp_path):
     assert proc.returncode == 1, stderr
     assert "FAILED: plant: exited with 1" in stderr, stderr
     assert "/joint_states" in plant_log.read_text().split("not acknowledged")[0]
+
+
+def test_a_node_being_stopped_gets_one_sigint(tmp_path):
+    """run_experiment interrupts controller and disturbance together, then stops each: a node
+    still shutting down must not get a second SIGINT (it ended one with KeyboardInterrupt,
+    exit -2, after its handler was gone). The child counts the SIGINTs it gets while it takes
+    0.5 s to shut down and exits with that count."""
+    from pkg_bringup.experiment import Node
+
+    (tmp_path / "sigcount.py").write_text(
+        "import signal, threading\n"
+        "got, first = [], threading.Event()\n"
+        "signal.signal(signal.SIGINT, lambda *_: (got.append(1), first.set()))\n"
+        "print('ready', flush=True)\n"
+        "first.wait(60)\n"
+        "print('shutting down', flush=True)\n"
+        "threading.Event().wait(0.5)\n"
+        "raise SystemExit(len(got))\n")
+    node = Node("counter", ["sigcount"], tmp_path / "counter.log")
+    node.start({**os.environ, "PYTHONPATH": str(tmp_path)})
+    wait_until(lambda: "ready" in node.log.read_text(), 30, "the child to be ready")
+    node.interrupt()
+    wait_until(lambda: "shutting down" in node.log.read_text(), 30, "the first SIGINT")
+    assert node.stop(timeout=30) == 1
