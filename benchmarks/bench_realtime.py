@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pkg_bringup.experiment import run_experiment
+from pkg_bringup.experiment import REALTIME_DRAIN_PERIOD, run_experiment
 
 
 def machine_floor(duration: float) -> float:
@@ -73,6 +73,30 @@ def plant_and_controller(law: str, duration: float) -> str:
     return plant.stdout + plant.stderr
 
 
+def stale_phase(folder: Path, period_s: float) -> tuple[int, float]:
+    """(stale periods, the share of them in the densest fifth of the phase of ``period_s``).
+
+    From the bag alone: state n+1's effort is the drive applied over step n, so step n was
+    stale when it differs from the command stamped t_n. Its wall-clock time is the state's
+    log_time (the recorder's receive time). A share near 20 % says the stale periods do not
+    follow ``period_s``; a recorder whose drains stall the graph puts most of them in a peak."""
+    import numpy as np
+    from pkg_mcap.reader import read_bag
+
+    bag = read_bag(folder, ["/joint_states", "/joint_commands"])
+    states, commands = bag["/joint_states"], bag["/joint_commands"]
+    answered = dict(zip(np.asarray(commands.stamp).tolist(), commands.field("effort")))
+    effort, stamps = states.field("effort"), np.asarray(states.stamp)
+    stale = [i for i in range(len(stamps) - 1)  # a saturated command counts too (rare)
+             if (c := answered.get(int(stamps[i]))) is None
+             or not np.array_equal(effort[i + 1], c)]
+    if not stale:
+        return 0, 0.0
+    wall = (np.asarray(states.log_time)[stale] - states.log_time[0]) / 1e9
+    bins = np.histogram(np.mod(wall, period_s) / period_s, bins=10, range=(0, 1))[0]
+    return len(stale), float(np.sort(bins)[-2:].sum() / len(stale))
+
+
 def settled_rms(folder: Path):
     from pkg_analysis.metrics import summarize
     from pkg_analysis.run_data import run_data
@@ -99,6 +123,11 @@ def main(duration: float = 20.0) -> None:
                 print(f"full graph {law}: run failed ({result.failed})")
                 continue
             report(f"full graph with recording, {law}", log, floor)
+            for period in (REALTIME_DRAIN_PERIOD, 0.02):
+                count, share = stale_phase(folder, period)
+                print(f"  {count} stale periods; in the densest fifth of a {period * 1e3:.0f} ms "
+                      f"phase: {100 * share:.0f} % (20 % if unrelated; the recorder drains "
+                      f"every {REALTIME_DRAIN_PERIOD * 1e3:.0f} ms)")
             realtime = settled_rms(folder)
             lockstep_folder = Path(tmp) / "lockstep"
             run_experiment("friction", law, "lockstep", duration, lockstep_folder,

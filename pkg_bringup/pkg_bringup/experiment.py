@@ -108,6 +108,9 @@ class Stopped(Exception):
         self.code = 128 + signum
 
 
+REALTIME_DRAIN_PERIOD = 0.002  # [s] the recorder's drain period in realtime runs
+
+
 def build_commands(scenario: str, law: str, sync: str, duration: float, out: Path,
                    extra: dict | None = None) -> dict:
     """node name -> [module, --ros-args ...], in start order (the plant last)."""
@@ -121,9 +124,14 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
         return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
 
     topics = "[" + ",".join(GRAPH_TOPICS) + "]"
+    lockstep = sync == "lockstep"
+    # Realtime: a drain every 2 ms, not 20. A 20 ms drain (about 140 messages taken and written
+    # at once) held a core long enough that 35-70 % of the stale periods fell in two tenths of
+    # its phase; at 2 ms the phase is flat (benchmarks.bench_realtime prints it).
     commands = {"recorder": ["pkg_mcap.recorder_node", *common,
                              *p("recorder", output=out, topics=topics,
-                                sim_clock="true" if sync == "lockstep" else "false")],
+                                sim_clock="true" if lockstep else "false",
+                                **({} if lockstep else {"drain_period": REALTIME_DRAIN_PERIOD}))],
                 "controller": ["pkg_controllers.controller_node", *common,
                                *p("controller", law=law)]}
     if disturbed:
