@@ -123,7 +123,7 @@ class RecorderNode(Node):
         self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(v["discovery_period"], self._discover, clock=wall)
+        self._discovery = self.create_timer(v["discovery_period"], self._discover, clock=wall)
         self.create_timer(v["flush_period"], self.bag.flush, clock=wall)
         self.create_timer(v["drain_period"], self.drain, clock=wall)  # takes every message
         self._discover()
@@ -181,6 +181,10 @@ class RecorderNode(Node):
                        for p in self.get_publishers_info_by_topic(topic)]
             if offered:
                 self._subscribe(topic, types[0], offered)
+        if self.wanted and self.wanted <= self.subscriptions_by_topic.keys():
+            # every topic asked for is subscribed; later publishers match by themselves. The
+            # graph query cost 1.5 % of a composed run's samples, 20 times a second (py-spy).
+            self._discovery.cancel()
 
     def _on_message(self, topic: str, data: bytes, received_ns: int) -> None:
         """Write one message: publish_time = its header stamp; log_time = when the middleware

@@ -246,6 +246,7 @@ def test_messages_a_full_reader_overwrote_are_found_by_their_sequence_numbers(ro
 
     try:
         wait_until(subscribed, 30, "the recorder to subscribe")
+        assert recorder._discovery.is_canceled()  # the only topic asked for is subscribed
         message = joint_state(0, ("a", "b", "c"), (0, 0, 0))
         for _ in range(100):
             pub.publish(message)
