@@ -155,10 +155,12 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
         assert "XMLPARSER" not in log.read_text(), log
 
 
-def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
-    """The publishers keep 10,000 messages: a recorder that stops receiving for 1 s (here
+def test_a_recorder_stalled_for_two_seconds_loses_nothing(tmp_path):
+    """The publishers keep 10,000 messages: a recorder that stops receiving for 2 s (here
     SIGSTOP; on a loaded machine, not being scheduled) catches up from their history once it
-    runs again. With 1,000 kept, the same stall lost about 1,900 messages a topic."""
+    runs again. With 1,000 kept, a 1 s stall lost about 1,900 messages a topic; with Fast
+    DDS's 1 s shared-memory health check, 2-3 s stalls cut topics off the recorder (6 of 10
+    runs; the lab's profile waits 30 s)."""
     out = tmp_path / "run"
     proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
                              "--scenario", "friction_disturbance", "--law", "fpt_svd",
@@ -173,7 +175,7 @@ def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
         recorder = int(found.stdout.split()[0])
         os.kill(recorder, signal.SIGSTOP)
         try:
-            threading.Event().wait(1.0)  # the stall under test, not a synchronisation
+            threading.Event().wait(2.0)  # the stall under test, not a synchronisation
         finally:
             os.kill(recorder, signal.SIGCONT)
         _, stderr = proc.communicate(timeout=180)
