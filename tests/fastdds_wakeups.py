@@ -1,6 +1,6 @@
-"""python tests/fastdds_wakeups.py N: publish N messages on /wake_test (reliable, keep-last
-1000) once a reader in another process matched, and print how often this process's Fast DDS
-event thread was switched in meanwhile ("wakeups K"). The lab's environment is set first, as
+"""python tests/fastdds_wakeups.py N: publish N messages on /wake_test (reliable), one every
+0.5 ms, once a reader in another process matched, and print how often this process's Fast DDS
+event thread was switched in meanwhile ("wakeups K in S s"). The lab's environment is set first, as
 every node sets it, so FASTRTPS_DEFAULT_PROFILES_FILE is the lab's profile unless the caller
 named another."""
 
@@ -8,7 +8,10 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
+
+PERIOD_S = 0.0005  # between two samples: the event thread has run meanwhile
 
 
 def event_thread_switches() -> int:
@@ -44,11 +47,14 @@ def main(count: int) -> None:
     if pub.get_subscription_count() < 1:
         raise SystemExit("no reader on /wake_test within 30 s")
     msg = Int32()
-    before = event_thread_switches()
+    pace = threading.Event()  # never set: wait() paces, as a lockstep step does (~0.4 ms)
+    before, started = event_thread_switches(), time.monotonic()
     for i in range(count):
         msg.data = i
         pub.publish(msg)
-    print(f"wakeups {event_thread_switches() - before}", flush=True)
+        pace.wait(PERIOD_S)
+    elapsed = time.monotonic() - started
+    print(f"wakeups {event_thread_switches() - before} in {elapsed:.3f} s", flush=True)
     node.destroy_node()
     rclpy.try_shutdown(context=context)
 

@@ -9,7 +9,6 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-import pytest
 import rclpy
 from pkg_common.messages import graph_qos
 from pkg_common.runner import FASTDDS_PROFILE, PROFILES_VARIABLE, set_default_environment
@@ -19,14 +18,6 @@ from std_msgs.msg import Int32
 ROOT = Path(__file__).resolve().parents[2]
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
 SAMPLES = 2000
-CONTROL = """<?xml version="1.0" encoding="UTF-8" ?>
-<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <data_writer profile_name="fast_dds_default" is_default_profile="true">
-    <times><nackSupressionDuration><sec>0</sec><nanosec>0</nanosec></nackSupressionDuration>
-    </times>
-  </data_writer>
-</profiles>
-"""
 
 
 def test_the_profile_sets_writer_times_reader_limits_and_the_shm_health_check_only():
@@ -68,30 +59,37 @@ def test_every_node_loads_it_unless_the_user_names_a_file(monkeypatch, tmp_path)
     assert os.environ[PROFILES_VARIABLE] == str(own)
 
 
-def wakeups(ros_context, env: dict) -> int:
-    """The writer process's event-thread wake-ups while it sends SAMPLES to our reader."""
+def wakeups(ros_context, env: dict) -> tuple[int, float]:
+    """(the writer process's event-thread wake-ups, seconds) while it sends SAMPLES to our
+    reader, one every 0.5 ms."""
     node = rclpy.create_node("sink", context=ros_context)
     node.create_subscription(Int32, "/wake_test", lambda msg: None, graph_qos(SAMPLES))
     with spinning(ros_context, node):
-        proc = subprocess.run([sys.executable, str(ROOT / "tests" / "fastdds_wakeups.py"),
-                               str(SAMPLES)], capture_output=True, text=True, timeout=60,
-                              env=env)
+        proc = subprocess.run(
+            [sys.executable, str(ROOT / "tests" / "fastdds_wakeups.py"), str(SAMPLES)],
+            capture_output=True, text=True, timeout=60, env=env)
     assert proc.returncode == 0, proc.stderr
     assert "XMLPARSER" not in proc.stderr, proc.stderr  # Fast DDS read the file without error
-    return int(re.search(r"wakeups (\d+)", proc.stdout).group(1))
+    found = re.search(r"wakeups (\d+) in ([\d.]+) s", proc.stdout)
+    return int(found.group(1)), float(found.group(2))
 
 
-@pytest.mark.parametrize("profile", ["lab", "control"])
-def test_fast_dds_applies_it(ros_context, tmp_path, profile):
-    """Fast DDS's own default (the control, the same file with 0 s): about one event-thread
-    wake-up per sample sent to a reader in another process (2,444 for 2,000 when measured);
-    the lab's 5 ms: a few in all (14)."""
-    env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
-    if profile == "control":
-        (tmp_path / "control.xml").write_text(CONTROL)
-        env[PROFILES_VARIABLE] = str(tmp_path / "control.xml")
-    count = wakeups(ros_context, env)
-    if profile == "lab":
-        assert count < SAMPLES / 10
-    else:
-        assert count > SAMPLES / 2
+def test_fast_dds_applies_it(ros_context, tmp_path):
+    """The same 2,000 samples, one every 0.5 ms (about a lockstep step), sent once with Fast
+    DDS's own NACK suppression (the control: the lab's file with 0 s there) and once with the lab's
+    profile. The control re-arms the timer, and wakes the event thread, for every sample to a
+    reader in another process: more wake-ups than samples (4,994-5,064 measured). The lab's
+    5 ms timer is not re-armed while it runs: a few wake-ups per 5 ms, whatever the samples
+    (799-833 in about 1.3 s, about 3 per 5 ms). Sent in a burst instead, the control's count
+    depends on whether the event thread ran between two samples (145 to 2,444 measured)."""
+    lab_text = FASTDDS_PROFILE.read_text()
+    suppression = "<nanosec>5000000</nanosec>"  # nackSupressionDuration's, the only 5 ms
+    assert lab_text.count(suppression) == 1
+    control_file = tmp_path / "control.xml"
+    control_file.write_text(lab_text.replace(suppression, "<nanosec>0</nanosec>"))
+    lab_env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
+    control, _ = wakeups(ros_context, {**lab_env, PROFILES_VARIABLE: str(control_file)})
+    lab, seconds = wakeups(ros_context, lab_env)
+    assert control > SAMPLES, control
+    assert lab < 8 * seconds / 0.005, (lab, seconds)  # at most 8 per 5 ms window
+    assert lab < control / 2, (lab, control)
