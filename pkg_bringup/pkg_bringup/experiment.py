@@ -202,15 +202,13 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     codes = {n.name: n.proc.returncode if n.proc else None for n in nodes}
-    recorder = next((n for n in nodes if n.name == "recorder"), None)
-    if code == 0 and recorder is not None and codes["recorder"] != 0:
-        failed, code = "recorder", 1  # e.g. messages lost: the bag is incomplete
-        log(f"experiment: FAILED: recorder exited with {codes['recorder']}:\n{recorder.tail()}")
-    late = next((n for n in nodes if n.proc is not None and n.proc.returncode), None)
-    if code == 0 and late is not None:  # e.g. messages the recorder never acknowledged
-        failed, code = late.name, 1
-        log(f"experiment: FAILED: {late.name} exited with {late.proc.returncode} at "
-            f"shutdown:\n{late.tail()}")
+    # A node that failed at shutdown, the recorder first (nodes are in start order): messages
+    # lost, or messages the recorder never acknowledged. The bag is incomplete.
+    broken = next((n for n in nodes if n.proc is not None and n.proc.returncode), None)
+    if code == 0 and broken is not None:
+        failed, code = broken.name, 1
+        log(f"experiment: FAILED: {broken.name} exited with {broken.proc.returncode}:\n"
+            f"{broken.tail()}")
     if created and EXIT_BAD_PARAMETER in codes.values():
         shutil.rmtree(out, ignore_errors=True)  # refused at start-up: leave nothing behind
         code = EXIT_BAD_PARAMETER

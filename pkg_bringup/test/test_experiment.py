@@ -155,33 +155,43 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
         assert "XMLPARSER" not in log.read_text(), log
 
 
-def test_a_recorder_stalled_for_two_seconds_loses_nothing(tmp_path):
-    """The publishers keep 10,000 messages: a recorder that stops receiving for 2 s (here
-    SIGSTOP; on a loaded machine, not being scheduled) catches up from their history once it
-    runs again. With 1,000 kept, a 1 s stall lost about 1,900 messages a topic; with Fast
-    DDS's 1 s shared-memory health check, 2-3 s stalls cut topics off the recorder (6 of 10
-    runs; the lab's profile waits 30 s)."""
-    out = tmp_path / "run"
-    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
-                             "--scenario", "friction_disturbance", "--law", "fpt_svd",
-                             "--duration", "10", "--out", str(out)], stdout=subprocess.PIPE,
+def run_with_the_recorder_stopped(out: Path, args: list, hold) -> tuple[int, str]:
+    """run_experiment.sh ``args`` into ``out``, its recorder SIGSTOPped from the plant's start
+    while ``hold()`` runs, then SIGCONTed; (exit code, stderr)."""
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"), *args,
+                             "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=private_env())
     try:
-        plant_log = out / "logs" / "plant.log"
-        wait_until(lambda: plant_log.exists() and "starting" in plant_log.read_text(), 60,
-                   "the plant to start")
+        wait_until(lambda: plant_logged(out, "starting"), 60, "the plant to start")
         found = subprocess.run(["pgrep", "-f", f"recorder_node.*output:={out}"],
                                capture_output=True, text=True)
         recorder = int(found.stdout.split()[0])
         os.kill(recorder, signal.SIGSTOP)
         try:
-            threading.Event().wait(2.0)  # the stall under test, not a synchronisation
+            hold()
         finally:
             os.kill(recorder, signal.SIGCONT)
         _, stderr = proc.communicate(timeout=180)
     finally:
         proc.kill()
-    assert proc.returncode == 0, stderr
+    return proc.returncode, stderr
+
+
+def plant_logged(out: Path, text: str) -> bool:
+    log = out / "logs" / "plant.log"
+    return log.exists() and text in log.read_text()
+
+
+def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
+    """The publishers keep 10,000 messages: a recorder that stops receiving for 1 s (here
+    SIGSTOP; on a loaded machine, not being scheduled) catches up from their history once it
+    runs again. With 1,000 kept, the same stall lost about 1,900 messages a topic. (Longer
+    stalls can cut topics off the recorder, see the next test: the run then fails.)"""
+    out = tmp_path / "run"
+    code, stderr = run_with_the_recorder_stopped(
+        out, ["--scenario", "friction_disturbance", "--law", "fpt_svd", "--duration", "10"],
+        lambda: threading.Event().wait(1.0))  # the stall under test, not a synchronisation
+    assert code == 0, stderr
     assert read_bag(out).counts() == {topic: 10001 if topic == DISTURBANCE else 10000
                                       for topic in GRAPH_TOPICS}
 
@@ -191,32 +201,14 @@ def test_messages_the_recorder_never_acknowledged_fail_the_run(tmp_path):
     acknowledges: the plant (which waits for the acknowledgements at shutdown) says which
     topics, exits 1, and the run fails, whatever the bag then holds."""
     out = tmp_path / "run"
-    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
-                             "--scenario", "friction", "--law", "slotine_li",
-                             "--duration", "3", "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=private_env())
-    plant_log = out / "logs" / "plant.log"
-
-    def plant_logged(text):
-        return plant_log.exists() and text in plant_log.read_text()
-
-    try:
-        wait_until(lambda: plant_logged("starting"), 60, "the plant to start")
-        found = subprocess.run(["pgrep", "-f", f"recorder_node.*output:={out}"],
-                               capture_output=True, text=True)
-        recorder = int(found.stdout.split()[0])
-        os.kill(recorder, signal.SIGSTOP)
-        try:
-            wait_until(lambda: plant_logged("not acknowledged"), 120,
-                       "the plant to report what was not acknowledged")
-        finally:
-            os.kill(recorder, signal.SIGCONT)
-        _, stderr = proc.communicate(timeout=180)
-    finally:
-        proc.kill()
-    assert proc.returncode == 1, stderr
+    code, stderr = run_with_the_recorder_stopped(
+        out, ["--scenario", "friction", "--law", "slotine_li", "--duration", "3"],
+        lambda: wait_until(lambda: plant_logged(out, "not acknowledged"), 120,
+                           "the plant to report what was not acknowledged"))
+    assert code == 1, stderr
     assert "FAILED: plant: exited with 1" in stderr, stderr
-    assert "/joint_states" in plant_log.read_text().split("not acknowledged")[0]
+    plant_log = (out / "logs" / "plant.log").read_text()
+    assert "/joint_states" in plant_log.split("not acknowledged")[0]
 
 
 def test_a_node_being_stopped_gets_one_sigint(tmp_path):

@@ -3,7 +3,7 @@
   The lab's Fast DDS profile (pkg_common.runner.set_default_environment loads it unless
   FASTRTPS_DEFAULT_PROFILES_FILE is already set).
 
-  Four settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample
+  Three settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample
   it sends to a reader in another process; with the default duration of 0 the timer fires at
   once, so every sample to every such reader wakes the participant's event thread (eleven wake-ups a
   lockstep step in this graph; py-spy put that notify in a quarter of the controller's active
@@ -20,37 +20,11 @@
   depth ROS asks for: the recorder's readers (20,000 deep, drained every 20 ms) would refuse
   or overwrite what a publisher re-sends after a stall. 20,000 lets every reader hold its depth.
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
-  (4) The shared-memory transport's health check waits 30 s (Fast DDS: 1 s). A writer that
-  finds a reader's port full checks whether the reader still listens; after 1 s without an
-  answer it gives the port up and opens a new one, and the reader, alive but stalled (not
-  scheduled, or here SIGSTOPped), never receives from that writer again: after 2-3 s stalls
-  one topic or all stopped reaching the recorder, with no lost report (6 of 10 runs). With 30 s,
-  9 of 9 such stalls lost nothing, and runs without a stall were as fast (four pairs). The
-  transports are Fast DDS's builtin ones (shared memory, UDPv4) declared by hand, which the
-  health-check setting needs; ROS_AUTOMATIC_DISCOVERY_RANGE still applies (no packet left
-  eth0 with LOCALHOST, as before).
+  Not set: the shared-memory health check (1 s). 30 s kept a recorder stalled for 2-3 s from
+  being cut off, but a subscriber restarted beside a running publisher then heard nothing
+  for 20 s (README, "Nothing recorded is lost silently").
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
-  <transport_descriptors>
-    <transport_descriptor>
-      <transport_id>lab_shm</transport_id>
-      <type>SHM</type>
-      <healthy_check_timeout_ms>30000</healthy_check_timeout_ms>
-    </transport_descriptor>
-    <transport_descriptor>
-      <transport_id>lab_udp</transport_id>
-      <type>UDPv4</type>
-    </transport_descriptor>
-  </transport_descriptors>
-  <participant profile_name="lab_participant" is_default_profile="true">
-    <rtps>
-      <userTransports>
-        <transport_id>lab_shm</transport_id>
-        <transport_id>lab_udp</transport_id>
-      </userTransports>
-      <useBuiltinTransports>false</useBuiltinTransports>
-    </rtps>
-  </participant>
   <data_writer profile_name="adaptive_control_lab_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod>

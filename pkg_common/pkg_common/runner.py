@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Callable
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -111,8 +112,6 @@ def wait_acknowledged(node, publishers, timeout_s: float = 2.0) -> list[str]:
     as an error and set ``node.exit_code`` to EXIT_FAILURE: a subscriber that stopped receiving
     (a recorder stalled for seconds: DDS may stop delivering to it without reporting any
     loss) lacks messages that nothing else would tell of. Returns those topics."""
-    from rclpy.duration import Duration
-
     unacknowledged = [pub.topic_name for pub in publishers
                       if not pub.wait_for_all_acked(Duration(seconds=timeout_s))]
     if unacknowledged:

@@ -20,10 +20,9 @@ NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
 SAMPLES = 2000
 
 
-def test_the_profile_sets_writer_times_reader_limits_and_the_shm_health_check_only():
+def test_the_profile_sets_writer_times_and_reader_limits_only():
     profiles = {e.tag[len(NS):]: e for e in ET.parse(FASTDDS_PROFILE).getroot()}
-    assert set(profiles) == {"transport_descriptors", "participant", "data_writer",
-                             "data_reader"}
+    assert set(profiles) == {"data_writer", "data_reader"}  # the transports stay Fast DDS's
     writer, reader = profiles["data_writer"], profiles["data_reader"]
     assert writer.get("is_default_profile") == "true"
     (times,) = list(writer)  # no <qos>: reliability, durability and history stay ROS's
@@ -38,15 +37,6 @@ def test_the_profile_sets_writer_times_reader_limits_and_the_shm_health_check_on
     # the recorder's readers are 20,000 deep (its overwrite test fails under a lower limit)
     assert {e.tag[len(NS):]: int(e.text) for e in limits} == {
         "max_samples": 20000, "max_samples_per_instance": 20000}
-    transports = {d.findtext(NS + "transport_id"): {e.tag[len(NS):]: e.text for e in d}
-                  for d in profiles["transport_descriptors"]}
-    assert transports == {  # Fast DDS's builtin pair, the health check 30 s instead of 1 s
-        "lab_shm": {"transport_id": "lab_shm", "type": "SHM",
-                    "healthy_check_timeout_ms": "30000"},
-        "lab_udp": {"transport_id": "lab_udp", "type": "UDPv4"}}
-    rtps = profiles["participant"].find(NS + "rtps")
-    assert [e.text for e in rtps.find(NS + "userTransports")] == ["lab_shm", "lab_udp"]
-    assert rtps.findtext(NS + "useBuiltinTransports") == "false"
 
 
 def test_every_node_loads_it_unless_the_user_names_a_file(monkeypatch, tmp_path):
