@@ -3,7 +3,7 @@
   The lab's Fast DDS profile (pkg_common.runner.set_default_environment loads it unless
   FASTRTPS_DEFAULT_PROFILES_FILE is already set).
 
-  Three settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample
+  Four settings. (1) A reliable writer re-arms its "NACK suppression" timer for every sample
   it sends to a reader in another process; with the default duration of 0 the timer fires at
   once, so every sample to every such reader wakes the participant's event thread (eleven wake-ups a
   lockstep step in this graph; py-spy put that notify in a quarter of the controller's active
@@ -19,12 +19,32 @@
   (3) A reader's history holds at most Fast DDS's resource limit of 5,000 samples, whatever
   depth ROS asks for: the recorder's readers (20,000 deep, drained every 20 ms) would refuse
   or overwrite what a publisher re-sends after a stall. 20,000 lets every reader hold its depth.
+  (4) A participant announces itself every 0.5 s (Fast DDS: every 3 s). A process that
+  joins a running graph (param_client) should be answered at once, but often is not (about
+  half the param_client calls after the first): it found the node only at the node's next
+  periodic announcement, 2.2-3.3 s later, and in 1 of 4 runs of the parameter tests not
+  within 10 s. With 0.5 s: 40 of 40 calls within 0.82 s, 8 of 8 runs passed. Cost: 64
+  small datagrams a second per idle node on localhost, no CPU time measurable (2-4 ticks
+  in 10 s either way). A subscriber killed and restarted beside a publisher still hears
+  it only after about 3 s (the shared-memory port it reuses, below).
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
   Not set: the shared-memory health check (1 s). 30 s kept a recorder stalled for 2-3 s from
   being cut off, but a subscriber restarted beside a running publisher then heard nothing
   for 20 s (README, "Nothing recorded is lost silently").
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="adaptive_control_lab_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseAnnouncement>
+            <sec>0</sec>
+            <nanosec>500000000</nanosec>
+          </leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <data_writer profile_name="adaptive_control_lab_writer" is_default_profile="true">
     <times>
       <heartbeatPeriod>

@@ -4,8 +4,10 @@ wake-ups of a writer process, counted by the kernel)."""
 
 import os
 import re
+import socket
 import subprocess
 import sys
+import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -20,9 +22,21 @@ NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
 SAMPLES = 2000
 
 
-def test_the_profile_sets_writer_times_and_reader_limits_only():
+def tags(element) -> list[str]:
+    return [e.tag[len(NS):] for e in element]
+
+
+def test_the_profile_sets_announcements_writer_times_and_reader_limits_only():
     profiles = {e.tag[len(NS):]: e for e in ET.parse(FASTDDS_PROFILE).getroot()}
-    assert set(profiles) == {"data_writer", "data_reader"}  # the transports stay Fast DDS's
+    assert set(profiles) == {"participant", "data_writer", "data_reader"}
+    participant = profiles["participant"]
+    assert participant.get("is_default_profile") == "true"
+    (rtps,) = list(participant)
+    assert tags(rtps) == ["builtin"]  # no <userTransports>: the transports stay Fast DDS's
+    (discovery,) = list(rtps[0])
+    assert tags(discovery) == ["leaseAnnouncement"]  # the lease (20 s) stays Fast DDS's
+    assert {e.tag[len(NS):]: int(e.text) for e in discovery[0]} == {
+        "sec": 0, "nanosec": 500_000_000}
     writer, reader = profiles["data_writer"], profiles["data_reader"]
     assert writer.get("is_default_profile") == "true"
     (times,) = list(writer)  # no <qos>: reliability, durability and history stay ROS's
@@ -83,3 +97,56 @@ def test_fast_dds_applies_it(ros_context, tmp_path):
     assert control > SAMPLES, control
     assert lab < 8 * seconds / 0.005, (lab, seconds)  # at most 8 per 5 ms window
     assert lab < control / 2, (lab, control)
+
+
+SPDP_WRITER = bytes.fromhex("000100c2")  # ENTITYID_SPDP_BUILTIN_PARTICIPANT_WRITER (RTPS 2.x)
+
+
+def announcements(ros_domain: int, env: dict, window_s: float = 3.0) -> int:
+    """How many participant announcements (DATA(p)) a node sent, in window_s, to the localhost
+    discovery port of participant 7, which nobody takes: with LOCALHOST discovery a participant
+    announces itself to those ports of the first participant ids. The first second (the 5
+    quick initial announcements) is not counted."""
+    port = 7400 + 250 * ros_domain + 10 + 2 * 7  # the RTPS spec's metatraffic unicast port
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind(("127.0.0.1", port))
+        node = subprocess.Popen(
+            [sys.executable, "-c", "import rclpy, time; rclpy.init(); "
+             "node = rclpy.create_node('announcer'); time.sleep(30)"], env=env)
+        try:
+            def received_until(deadline: float) -> int:
+                count = 0
+                while (left := deadline - time.monotonic()) > 0:
+                    sock.settimeout(left)
+                    try:
+                        datagram = sock.recv(65536)
+                    except TimeoutError:
+                        break
+                    count += datagram.startswith(b"RTPS") and SPDP_WRITER in datagram
+                return count
+
+            sock.settimeout(20)
+            first = sock.recv(65536)  # the node is up
+            assert first.startswith(b"RTPS"), first[:20]
+            received_until(time.monotonic() + 1.0)
+            return received_until(time.monotonic() + window_s)
+        finally:
+            node.kill()
+            node.wait(timeout=30)
+
+
+def test_a_node_announces_itself_every_half_second(ros_domain, tmp_path):
+    """A process that joins a running graph is often not answered at once: it finds the nodes
+    at their next periodic announcement (param_client: 2.2-3.3 s after the first call with
+    Fast DDS's 3 s, and once not within 10 s). The control is the lab's file with 3 s there."""
+    lab_text = FASTDDS_PROFILE.read_text()
+    period = "<sec>0</sec>\n            <nanosec>500000000</nanosec>"
+    assert lab_text.count(period) == 1
+    control_file = tmp_path / "control.xml"
+    control_file.write_text(lab_text.replace(period, "<sec>3</sec><nanosec>0</nanosec>"))
+    lab_env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
+    control = announcements(ros_domain, {**lab_env, PROFILES_VARIABLE: str(control_file)})
+    lab = announcements(ros_domain, {**lab_env, PROFILES_VARIABLE: str(FASTDDS_PROFILE)})
+    assert control <= 2, control  # one every 3 s
+    assert lab >= 5, lab  # one every 0.5 s: 6 in 3 s
