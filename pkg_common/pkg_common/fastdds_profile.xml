@@ -22,11 +22,11 @@
   (4) A participant announces itself every 0.5 s (Fast DDS: every 3 s). A process that
   joins a running graph (param_client) should be answered at once, but often is not (about
   half the param_client calls after the first): it found the node only at the node's next
-  periodic announcement, 2.2-3.3 s later, and in 1 of 4 runs of the parameter tests not
-  within 10 s. With 0.5 s: 40 of 40 calls within 0.82 s, 8 of 8 runs passed. Cost: 64
+  periodic announcement, 2.2-3.3 s later, and in 3 of 12 runs of the parameter tests
+  not within 10 s. With 0.5 s: 40 of 40 calls within 0.82 s, 0 of 8 runs failed. Cost: 64
   small datagrams a second per idle node on localhost, no CPU time measurable (2-4 ticks
-  in 10 s either way). A subscriber killed and restarted beside a publisher still hears
-  it only after about 3 s (the shared-memory port it reuses, below).
+  in 10 s either way). A subscriber killed and restarted beside a publisher hears it after
+  0.12-3.13 s, as with 3 s (8 of 8 each): that wait is another one (the port it reuses).
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
   Not set: the shared-memory health check (1 s). 30 s kept a recorder stalled for 2-3 s from
   being cut off, but a subscriber restarted beside a running publisher then heard nothing
