@@ -26,7 +26,8 @@
   not within 10 s. With 0.5 s: 40 of 40 calls within 0.82 s, 0 of 8 runs failed. Cost: 64
   small datagrams a second per idle node on localhost, no CPU time measurable (2-4 ticks
   in 10 s either way). A subscriber killed and restarted beside a publisher hears it after
-  0.12-3.13 s, as with 3 s (8 of 8 each): that wait is another one (the port it reuses).
+  0.12-3.13 s, as with 3 s (8 of 8 each): that wait is another one (the port it reuses);
+  one that exits normally and is started again hears it after 0.12-0.65 s (8 of 8).
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
   Not set: the shared-memory health check (1 s). 30 s kept a recorder stalled for 2-3 s from
   being cut off, but a subscriber restarted beside a running publisher then heard nothing
