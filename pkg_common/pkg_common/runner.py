@@ -27,10 +27,10 @@ FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
 def set_default_environment() -> None:
     """Localhost discovery unless the user chose otherwise (DESIGN: Runtime), and the lab's
     Fast DDS profile unless the user names a profiles file of their own (Fast DDS 2.14 reads
-    only FASTRTPS_DEFAULT_PROFILES_FILE). The profile (``fastdds_profile.xml``, which says why)
-    lets a reliable writer's NACK-suppression timer run 5 ms instead of firing, and waking the
-    event thread, once per sample and reader: the separate lockstep graph 7-26 % faster (five
-    interleaved pairs of 10 s runs, every message recorded)."""
+    only FASTRTPS_DEFAULT_PROFILES_FILE). The profile (``fastdds_profile.xml`` says why, with
+    the measurements) sets four things: NACK suppression 5 ms (the separate graph 7-26 %
+    faster), heartbeats every 100 ms, readers up to 20,000 samples, and a participant
+    announcement every 0.5 s (a process joining the graph finds the nodes within it)."""
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if not os.environ.get(PROFILES_VARIABLE):
         os.environ[PROFILES_VARIABLE] = str(FASTDDS_PROFILE)

@@ -14,7 +14,7 @@ from pathlib import Path
 import rclpy
 from pkg_common.messages import graph_qos
 from pkg_common.runner import FASTDDS_PROFILE, PROFILES_VARIABLE, set_default_environment
-from rostest_util import spinning
+from rostest_util import spinning, start_module
 from std_msgs.msg import Int32
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -102,35 +102,35 @@ def test_fast_dds_applies_it(ros_context, tmp_path):
 SPDP_WRITER = bytes.fromhex("000100c2")  # ENTITYID_SPDP_BUILTIN_PARTICIPANT_WRITER (RTPS 2.x)
 
 
-def announcements(ros_domain: int, env: dict, window_s: float = 3.0) -> int:
-    """How many participant announcements (DATA(p)) a node sent, in window_s, to the localhost
-    discovery port of participant 7, which nobody takes: with LOCALHOST discovery a participant
-    announces itself to those ports of the first participant ids. The first second (the 5
-    quick initial announcements) is not counted."""
+def spdp_datagrams(sock: socket.socket, seconds: float) -> int:
+    """RTPS datagrams carrying a participant announcement (DATA(p)) received in ``seconds``."""
+    count, deadline = 0, time.monotonic() + seconds
+    while (left := deadline - time.monotonic()) > 0:
+        sock.settimeout(left)
+        try:
+            datagram = sock.recv(65536)
+        except TimeoutError:
+            break
+        count += datagram.startswith(b"RTPS") and SPDP_WRITER in datagram
+    return count
+
+
+def announcements(ros_domain: int, profile: Path, window_s: float = 3.0) -> int:
+    """How many times a lab node (the controller) running with ``profile`` announced itself in
+    window_s to the localhost discovery port of participant 7, which nobody takes: with
+    LOCALHOST discovery a participant announces itself to those ports of the first participant
+    ids. The first second (the quick initial announcements) is not counted."""
     port = 7400 + 250 * ros_domain + 10 + 2 * 7  # the RTPS spec's metatraffic unicast port
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind(("127.0.0.1", port))
-        node = subprocess.Popen(
-            [sys.executable, "-c", "import rclpy, time; rclpy.init(); "
-             "node = rclpy.create_node('announcer'); time.sleep(30)"], env=env)
+        node = start_module("pkg_controllers.controller_node",
+                            env={PROFILES_VARIABLE: str(profile)})
         try:
-            def received_until(deadline: float) -> int:
-                count = 0
-                while (left := deadline - time.monotonic()) > 0:
-                    sock.settimeout(left)
-                    try:
-                        datagram = sock.recv(65536)
-                    except TimeoutError:
-                        break
-                    count += datagram.startswith(b"RTPS") and SPDP_WRITER in datagram
-                return count
-
-            sock.settimeout(20)
-            first = sock.recv(65536)  # the node is up
-            assert first.startswith(b"RTPS"), first[:20]
-            received_until(time.monotonic() + 1.0)
-            return received_until(time.monotonic() + window_s)
+            sock.settimeout(30)
+            assert sock.recv(65536).startswith(b"RTPS")  # the node is up
+            spdp_datagrams(sock, 1.0)
+            return spdp_datagrams(sock, window_s)
         finally:
             node.kill()
             node.wait(timeout=30)
@@ -145,8 +145,7 @@ def test_a_node_announces_itself_every_half_second(ros_domain, tmp_path):
     assert lab_text.count(period) == 1
     control_file = tmp_path / "control.xml"
     control_file.write_text(lab_text.replace(period, "<sec>3</sec><nanosec>0</nanosec>"))
-    lab_env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
-    control = announcements(ros_domain, {**lab_env, PROFILES_VARIABLE: str(control_file)})
-    lab = announcements(ros_domain, {**lab_env, PROFILES_VARIABLE: str(FASTDDS_PROFILE)})
+    control = announcements(ros_domain, control_file)
+    lab = announcements(ros_domain, FASTDDS_PROFILE)
     assert control <= 2, control  # one every 3 s
     assert lab >= 5, lab  # one every 0.5 s: 6 in 3 s
