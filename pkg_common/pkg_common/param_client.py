@@ -46,7 +46,10 @@ def main(argv=None) -> int:
         service = f"/{args.node.lstrip('/')}/set_parameters"
         client = node.create_client(SetParameters, service)
         if not client.wait_for_service(timeout_sec=args.timeout):
-            print(f"error: no node answers {service} within {args.timeout} s", file=sys.stderr)
+            seen = sorted(name for name in node.get_node_names() if name != node.get_name())
+            print(f"error: no node answers {service} within {args.timeout} s "
+                  f"(ROS_DOMAIN_ID={context.get_domain_id()}; nodes seen: "
+                  f"{', '.join(seen) or 'none'})", file=sys.stderr)
             return 3
         request = SetParameters.Request(parameters=[p.to_parameter_msg()
                                                     for p in args.assignments])

@@ -27,6 +27,7 @@ def test_set_accept_refuse_and_missing_node(ros_domain):
         controller.wait(timeout=30)
     missing = set_param("nobody", "x:=1", "--timeout", "1")
     assert missing.returncode == 3 and "/nobody/set_parameters" in missing.stderr
+    assert f"ROS_DOMAIN_ID={ros_domain};" in missing.stderr and "nodes seen:" in missing.stderr
 
 
 def test_malformed_assignment_is_a_usage_error(ros_domain):

@@ -48,7 +48,7 @@ def test_controller_priority_changes_live(ros_domain):
             done = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
                                    "controller", f"fifo_priority:={value}"],
                                   capture_output=True, text=True, timeout=60)
-            assert done.returncode == 0, done.stderr
+            assert done.returncode == 0, done.stderr + "controller:\n" + "".join(proc.lines)
             wait_until(lambda want=expected: thread_policies(proc.pid) == {want}, 10,
                        f"threads at {expected}")
         refused = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
