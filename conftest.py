@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import random
+import signal
 import sys
 from pathlib import Path
 
@@ -13,6 +14,12 @@ from pkg_common.runner import set_default_environment
 ROOT = Path(__file__).resolve().parent
 set_default_environment()  # localhost discovery and the lab's Fast DDS profile, as every node
 os.environ.setdefault("MPLBACKEND", "Agg")
+# The tests stop nodes, runs and sweeps with SIGINT, as a user's Ctrl-C would. A test run
+# started as a background job of a script (`bash .ci/run &`) has SIGINT ignored, and every
+# child inherits that and runs to its end (test_sigint_mid_run_... and the interrupted sweep
+# failed so, 3 of 3): the tests' children get the default handling, as in a terminal.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 _rng = random.Random(int.from_bytes(os.urandom(8), "little"))
 sys.path.insert(0, str(ROOT / "tests"))
 
