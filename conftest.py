@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from pkg_common.domains import private_domain
 from pkg_common.runner import set_default_environment
 
 ROOT = Path(__file__).resolve().parent
@@ -26,8 +27,9 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 @pytest.fixture
 def ros_domain(monkeypatch) -> int:
-    """A domain of its own (1..200) for this test; subprocesses inherit it through the env."""
-    domain = _rng.randint(1, 200)
+    """A domain of its own for this test (pkg_common.domains: 1-101, and none where a
+    shared-memory port of an earlier graph is left); subprocesses inherit it through the env."""
+    domain = private_domain(_rng)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return domain

@@ -16,7 +16,6 @@ and >= 0.5 of its limit; a 20 s run_experiment.sh >= 1.6x (composed >= 3x); star
 from __future__ import annotations
 
 import os
-import random
 import re
 import subprocess
 import sys
@@ -24,6 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from pkg_common.domains import private_domain
 from pkg_common.names import GRAPH_TOPICS
 from pkg_mcap.reader import read_bag
 
@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def env() -> dict:
-    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200)),
+    return {**os.environ, "ROS_DOMAIN_ID": str(private_domain()),
             "PYTHONUNBUFFERED": "1"}
 
 

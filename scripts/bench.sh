@@ -5,7 +5,7 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 200) + 1 ))}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(python -m pkg_common.domains)}"
 for name in "${@:-core mcap graph realtime sweep}"; do
   for b in $name; do
     echo "== $b"

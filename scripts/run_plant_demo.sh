@@ -4,6 +4,6 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 200) + 1 ))}"
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(python -m pkg_common.domains)}"
 exec python -m pkg_plant.plant_node --ros-args -p sync:=realtime -p min_subscribers:=0 \
   -p duration:="${1:-3.0}" -p friction:=true

@@ -19,11 +19,11 @@ from pkg_analysis import metrics
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     import os
-    import random
 
     import rclpy
+    from pkg_common.domains import private_domain
 
-    os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 200))
+    os.environ["ROS_DOMAIN_ID"] = str(private_domain())
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     folder = tmp_path_factory.mktemp("bags") / "run"

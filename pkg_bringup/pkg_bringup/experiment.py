@@ -20,7 +20,6 @@ import argparse
 import ctypes
 import json
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -30,6 +29,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pkg_common.domains import private_domain, stale_ports_warning
 from pkg_common.names import GRAPH_TOPICS
 
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
@@ -154,17 +154,22 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
                    extra: dict | None = None, log=print, compose: bool = False) -> RunResult:
     out = Path(out)
     commands = build_commands(scenario, law, sync, duration, out, extra)  # checks everything
+    if domain is None:  # the caller's domain, else a private one
+        try:
+            domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or private_domain()
+        except RuntimeError as err:
+            raise ExperimentError("experiment", str(err)) from None
     created = prepare_out(out)
     logs = out / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     nodes = build_nodes(commands, logs, compose)
-    if domain is None:  # the caller's domain, else a private one
-        domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or random.randint(1, 200)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                                            "LOCALHOST")}
     log(f"experiment: {scenario} / {law} / {sync}, {duration} s, "
         f"{'composed' if compose else 'processes'}, ROS_DOMAIN_ID={domain}, out {out}")
+    if warning := stale_ports_warning(domain):
+        log(f"experiment: warning: {warning}")
     started = time.monotonic()
     plant = nodes[-1]
     failed, code = "", 0

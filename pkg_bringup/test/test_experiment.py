@@ -1,7 +1,6 @@
 """The study through the ROS graph: separate processes, end to end."""
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -10,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pkg_common.domains import private_domain
 from pkg_common.names import DISTURBANCE, GRAPH_TOPICS
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.laws import ControllerConfig, make_law
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def private_env() -> dict:
     """Every graph of these tests in a domain of its own."""
-    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200)),
+    return {**os.environ, "ROS_DOMAIN_ID": str(private_domain()),
             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 

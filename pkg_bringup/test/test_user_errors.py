@@ -3,12 +3,12 @@ a bag without the controller's reference. Each: the exit code, one line naming w
 no traceback, nothing left behind."""
 
 import os
-import random
 import signal
 import subprocess
 from pathlib import Path
 
 import pytest
+from pkg_common.domains import private_domain
 from pkg_mcap.reader import BagError, read_bag
 from rostest_util import wait_until
 
@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def env() -> dict:
-    return {**os.environ, "ROS_DOMAIN_ID": str(random.randint(1, 200)),
+    return {**os.environ, "ROS_DOMAIN_ID": str(private_domain()),
             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
 

@@ -18,6 +18,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from .domains import stale_ports_warning
 from .runner import set_default_environment
 
 
@@ -50,6 +51,8 @@ def main(argv=None) -> int:
             print(f"error: no node answers {service} within {args.timeout} s "
                   f"(ROS_DOMAIN_ID={context.get_domain_id()}; nodes seen: "
                   f"{', '.join(seen) or 'none'})", file=sys.stderr)
+            if warning := stale_ports_warning(context.get_domain_id()):
+                print(f"note: {warning}", file=sys.stderr)
             return 3
         request = SetParameters.Request(parameters=[p.to_parameter_msg()
                                                     for p in args.assignments])

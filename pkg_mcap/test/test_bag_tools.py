@@ -3,7 +3,6 @@ nothing at its start. Checked with independent readers (mcap, rosbags, Foxglove 
 
 import csv
 import json
-import random
 import shutil
 import subprocess
 import sys
@@ -11,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from pkg_common.domains import private_domain
 from pkg_common.messages import graph_qos, joint_state
 from pkg_mcap.bag_writer import BagWriter
 from pkg_mcap.reader import read_bag, read_raw
@@ -37,7 +37,7 @@ def graph_bag(tmp_path_factory):
 
     folder = tmp_path_factory.mktemp("graph") / "run"
     context = rclpy.Context()
-    rclpy.init(context=context, domain_id=random.randint(201, 230))  # beside conftest's
+    rclpy.init(context=context, domain_id=private_domain())
     try:
         record_lockstep_run(context, folder, law="fpt_svd", duration=0.5, disturbance=True)
     finally:

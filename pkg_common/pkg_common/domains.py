@@ -1,0 +1,128 @@
+"""A ROS domain for a private graph, and the Fast DDS shared-memory ports that killed
+processes leave behind in a domain.
+
+Why it matters: a process SIGKILLed (or killed by a timeout, or by the OOM killer) leaves its
+shared-memory ports in /dev/shm, and so does the last process to have written into another
+participant's port. A participant that later gets the same port finds the old file and, with
+Fast DDS 2.14, can then be deaf on it: with one such file in domain 159, a param_client call
+saw no node within 5 s in 6 of 11 tries; with the file removed, in 0 of 5. The last CI run
+failed so, in domain 159 (the tests drew domains at random, and some kill nodes). Not every
+file left behind does this (those of nodes SIGKILLed on purpose did not, 16 of 16 tries), and
+``fastdds shm clean`` removes only ports whose lock file (``_el``) is there, which most such
+files lack. So a private domain is one whose ports have no file at all.
+
+    python -m pkg_common.domains              # prints a private domain (for shell scripts)
+    python -m pkg_common.domains --clean N    # removes the ports killed processes left in N
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import re
+import sys
+from pathlib import Path
+
+# docs.ros.org, "About Domain ID": 0-101 are safe on Linux; above, the ports fall into the
+# ephemeral range (32768-60999) that the kernel hands to any socket. 0 is everyone's default.
+SAFE_DOMAINS = range(1, 102)
+SHM_DIR = Path("/dev/shm")
+_PORT_FILE = re.compile(r"fastrtps_port(\d+)$")
+_PORT_BASE, _DOMAIN_GAIN = 7400, 250  # RTPS 2.x, 9.6.1.1: ports of domain d from 7400 + 250 d
+
+
+def domain_ports(domain: int) -> range:
+    """The UDP (and shared-memory) ports of ``domain``'s participants."""
+    start = _PORT_BASE + _DOMAIN_GAIN * domain
+    return range(start, start + _DOMAIN_GAIN)
+
+
+def shm_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:
+    """The Fast DDS shared-memory port files of ``domain``, in use or left behind."""
+    ports = domain_ports(domain)
+    try:
+        names = sorted(p for p in shm_dir.iterdir() if (m := _PORT_FILE.match(p.name))
+                       and int(m.group(1)) in ports)
+    except FileNotFoundError:  # no /dev/shm (not Linux): no ports either
+        return []
+    return names
+
+
+def mapped_files() -> set[str]:
+    """Every file some process we can see has mapped (/proc/*/maps)."""
+    mapped = set()
+    for maps in Path("/proc").glob("[0-9]*/maps"):
+        try:
+            text = maps.read_text()
+        except OSError:  # the process ended, or is not ours to read
+            continue
+        mapped.update(line.split(maxsplit=5)[5] for line in text.splitlines()
+                      if line.count(" ") >= 5 and "/fastrtps_port" in line)
+    return mapped
+
+
+def stale_shm_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:
+    """``domain``'s shared-memory port files that no running process has mapped: left by a
+    process that was killed. Empty where there is no /proc (not Linux)."""
+    files = shm_ports(domain, shm_dir)
+    if not files or not Path("/proc/self/maps").exists():
+        return []
+    mapped = mapped_files()
+    return [f for f in files if str(f) not in mapped]
+
+
+def stale_ports_warning(domain: int) -> str | None:
+    """A line for the user when ``domain`` holds ports left by a killed process, else None."""
+    stale = stale_shm_ports(domain)
+    if not stale:
+        return None
+    names = " ".join(str(f) for f in stale)
+    return (f"ROS_DOMAIN_ID={domain} holds Fast DDS shared-memory ports that no running "
+            f"process has open, left by a process that was killed: {names}. A node that gets "
+            "one of these ports may hear nothing: remove them (python -m pkg_common.domains "
+            f"--clean {domain}) or choose another domain")
+
+
+def private_domain(rng: random.Random | None = None, candidates=SAFE_DOMAINS,
+                   shm_dir: Path = SHM_DIR) -> int:
+    """A domain from ``candidates``, drawn at random among those without any shared-memory
+    port file: no graph runs there, and none was killed there."""
+    free = [d for d in candidates if not shm_ports(d, shm_dir)]
+    if not free:
+        raise RuntimeError(f"every ROS domain in {min(candidates)}-{max(candidates)} "
+                           f"holds Fast DDS shared-memory ports in {shm_dir}: stop the graphs "
+                           "there or remove the ports that killed processes left")
+    return (rng or random.Random()).choice(free)
+
+
+def remove_stale_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:
+    """Remove :func:`stale_shm_ports` with their lock and mutex files; returns the ports."""
+    stale = stale_shm_ports(domain, shm_dir)
+    for port in stale:
+        for path in (port, port.with_name(port.name + "_el"),
+                     port.with_name(f"sem.{port.name}_mutex")):
+            path.unlink(missing_ok=True)
+    return stale
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description="Print a private ROS domain, or remove the "
+                                     "shared-memory ports that killed processes left in one.")
+    parser.add_argument("--clean", type=int, metavar="DOMAIN",
+                        help="remove DOMAIN's ports that no running process has open")
+    args = parser.parse_args(argv)
+    if args.clean is not None:
+        removed = remove_stale_ports(args.clean)
+        print(f"ROS_DOMAIN_ID={args.clean}: removed {len(removed)} stale shared-memory "
+              f"port(s){': ' if removed else ''}{' '.join(map(str, removed))}")
+        return 0
+    try:
+        print(private_domain())
+    except RuntimeError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
