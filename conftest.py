@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from pkg_common.domains import private_domain
+from pkg_common.domains import SAFE_DOMAINS, private_domain, remove_stale_ports, shm_ports
 from pkg_common.runner import set_default_environment
 
 ROOT = Path(__file__).resolve().parent
@@ -23,6 +23,18 @@ if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
     signal.signal(signal.SIGINT, signal.default_int_handler)
 _rng = random.Random(int.from_bytes(os.urandom(8), "little"))
 sys.path.insert(0, str(ROOT / "tests"))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _no_ports_left_behind():
+    """Some tests SIGKILL nodes, and their shared-memory ports stay in /dev/shm: at the end,
+    remove those no running process has open, in the domains that had none when the session
+    began (so only this session's). Otherwise every run would leave some, until no domain
+    was free to draw."""
+    clean_before = [d for d in SAFE_DOMAINS if not shm_ports(d)]
+    yield
+    for domain in clean_before:
+        remove_stale_ports(domain)
 
 
 @pytest.fixture
