@@ -78,3 +78,20 @@ def test_killed_nodes_ports_are_stale_named_and_removed(ros_domain):
     assert not any(p.exists() for port in stale
                    for p in (port.with_name(port.name + "_el"),
                              port.with_name(f"sem.{port.name}_mutex")))
+
+
+def test_an_experiment_in_a_domain_with_stale_ports_names_them(ros_domain, tmp_path):
+    node = started("pkg_controllers.controller_node", "controller: law=")
+    node.kill()
+    node.wait(timeout=30)
+    stale = domains.stale_shm_ports(ros_domain)
+    assert stale
+    run = subprocess.run([sys.executable, "-m", "pkg_bringup.experiment", "--scenario", "exact",
+                          "--law", "slotine_li", "--duration", "0.2", "--domain",
+                          str(ros_domain), "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    warning = next(line for line in run.stderr.splitlines() if "experiment: warning:" in line)
+    assert "left by a process that was killed" in warning
+    assert all(str(port) in warning for port in stale)
+    assert f"--clean {ros_domain}" in warning
