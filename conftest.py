@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from pkg_common.domains import SAFE_DOMAINS, private_domain, remove_stale_ports, shm_ports
+from pkg_common.domains import SAFE_DOMAINS, domains_with_ports, private_domain, remove_stale_ports
 from pkg_common.runner import set_default_environment
 
 ROOT = Path(__file__).resolve().parent
@@ -31,7 +31,7 @@ def _no_ports_left_behind():
     remove those no running process has open, in the domains that had none when the session
     began (so only this session's). Otherwise every run would leave some, until no domain
     was free to draw."""
-    clean_before = [d for d in SAFE_DOMAINS if not shm_ports(d)]
+    clean_before = set(SAFE_DOMAINS) - domains_with_ports()
     yield
     for domain in clean_before:
         remove_stale_ports(domain)

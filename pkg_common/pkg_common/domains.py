@@ -37,19 +37,29 @@ def domain_ports(domain: int) -> range:
     return range(start, start + _DOMAIN_GAIN)
 
 
+def _port_files(shm_dir: Path) -> dict[Path, int]:
+    """Every Fast DDS shared-memory port file in ``shm_dir``, with its port."""
+    try:
+        return {p: int(m.group(1)) for p in shm_dir.iterdir()
+                if (m := _PORT_FILE.match(p.name))}
+    except FileNotFoundError:  # no /dev/shm (not Linux): no ports either
+        return {}
+
+
 def shm_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:
     """The Fast DDS shared-memory port files of ``domain``, in use or left behind."""
     ports = domain_ports(domain)
-    try:
-        names = sorted(p for p in shm_dir.iterdir() if (m := _PORT_FILE.match(p.name))
-                       and int(m.group(1)) in ports)
-    except FileNotFoundError:  # no /dev/shm (not Linux): no ports either
-        return []
-    return names
+    return sorted(p for p, port in _port_files(shm_dir).items() if port in ports)
+
+
+def domains_with_ports(shm_dir: Path = SHM_DIR) -> set[int]:
+    """The domains that hold any shared-memory port file (one listing of ``shm_dir``)."""
+    return {(port - _PORT_BASE) // _DOMAIN_GAIN for port in _port_files(shm_dir).values()
+            if port >= _PORT_BASE}
 
 
 def mapped_files() -> set[str]:
-    """Every file some process we can see has mapped (/proc/*/maps)."""
+    """The shared-memory port files that some process we can see has mapped (/proc/*/maps)."""
     mapped = set()
     for maps in Path("/proc").glob("[0-9]*/maps"):
         try:
@@ -87,7 +97,8 @@ def private_domain(rng: random.Random | None = None, candidates=SAFE_DOMAINS,
                    shm_dir: Path = SHM_DIR) -> int:
     """A domain from ``candidates``, drawn at random among those without any shared-memory
     port file: no graph runs there, and none was killed there."""
-    free = [d for d in candidates if not shm_ports(d, shm_dir)]
+    taken = domains_with_ports(shm_dir)
+    free = [d for d in candidates if d not in taken]
     if not free:
         raise RuntimeError(f"every ROS domain in {min(candidates)}-{max(candidates)} "
                            f"holds Fast DDS shared-memory ports in {shm_dir}: stop the graphs "

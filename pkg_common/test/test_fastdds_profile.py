@@ -132,7 +132,7 @@ def announcements(ros_domain: int, profile: Path, window_s: float = 3.0) -> int:
             spdp_datagrams(sock, 1.0)
             return spdp_datagrams(sock, window_s)
         finally:
-            node.kill()
+            node.terminate()  # not SIGKILL: that would leave its shared-memory port behind
             node.wait(timeout=30)
 
 
