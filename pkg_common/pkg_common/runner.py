@@ -190,8 +190,8 @@ def run_node(factory: Callable[..., Node], args=None, executor_factory=make_exec
 
 def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
     """Several nodes in one process on one executor (a component container, as
-    ``run_experiment.sh --compose`` runs the graph). The run ends when the first node that
-    has ``done`` is done; shutdown hooks then run in the order of ``factories``."""
+    ``run_experiment.sh --compose`` runs the graph). The run ends when any node's ``done`` is
+    done, with its code; shutdown hooks then run in the order of ``factories``."""
     set_default_environment()
     name = "+".join(_node_name(f) for f in factories)
     context = init_context(args, name)
@@ -213,8 +213,13 @@ def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
             return EXIT_BAD_PARAMETER
         for node in nodes:
             executor.add_node(node)
-        done = next((n.done for n in nodes if getattr(n, "done", None) is not None), None)
-        target = done if done is not None else Future()
+        # The run ends when any node's ``done`` completes (the plant's end, or a failure the
+        # controller found), with that node's code.
+        dones = [n.done for n in nodes if getattr(n, "done", None) is not None]
+        target = Future()
+        for future in dones:
+            future.add_done_callback(lambda f: target.done() or target.set_result(f.result()))
+        done = target if dones else None
         # Many events per call, back in Python every 0.1 s to see a signal: spin_once per
         # event cost 7 % of a composed lockstep run in the loop's own checks (py-spy).
         while not stop.is_set() and context.ok() and not target.done():

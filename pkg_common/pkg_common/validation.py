@@ -33,6 +33,19 @@ def require_nonnegative(name: str, value: float) -> None:
         raise ParameterError(name, value, "must be a finite number >= 0")
 
 
+def require_range(name: str, value: float, low: float, high: float, unit: str = "") -> None:
+    """A finite number in [low, high]: bounded away from zero where the physics divides by it
+    (a length of 1e-300 m made a ZeroDivisionError), and from the absurdly large."""
+    if not (_is_number(value) and math.isfinite(value) and low <= value <= high):
+        raise ParameterError(name, value, f"must be a number in {low:g}..{high:g}{unit}")
+
+
+def require_count(name: str, value, high: int) -> None:
+    """An integer in 1..high (sizes of loops the node runs every step)."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= high:
+        raise ParameterError(name, value, f"must be an integer in 1..{high}")
+
+
 def require_choice(name: str, value: str, choices) -> None:
     if value not in choices:
         raise ParameterError(name, value, "must be one of " + ", ".join(choices))

@@ -4,18 +4,32 @@ A thin adapter around :class:`pkg_controllers.law_runner.LawRunner`: CDR bytes i
 (:mod:`pkg_common.wire`), parameters to a law (:mod:`pkg_controllers.laws`). ``law`` picks the
 law at start; setting any parameter on the running node (``law`` included) is validated at once
 and takes effect at the next state, the (new) law restarting from the current state.
+``/joint_states`` is taken from its one publisher only (:mod:`pkg_common.sources`). A tracking
+error beyond ``max_error`` on any axle ends the node with exit 1, naming the axle, the value
+and the time: the run has diverged, whatever the plant's own bounds say.
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import INTERNALS, JOINT_COMMANDS, JOINT_NAMES, JOINT_STATES, REFERENCE
 from pkg_common.parameters import accept, declare, refuse
-from pkg_common.runner import EXIT_OK, apply_fifo_priority, run_node, wait_acknowledged
+from pkg_common.runner import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    apply_fifo_priority,
+    run_node,
+    wait_acknowledged,
+)
+from pkg_common.sources import SingleSource
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
+from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from .law_runner import LawRunner
@@ -52,14 +66,16 @@ class ControllerNode(Node):
         self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
                                 self._values["nominal_dt"])
         self.refused = 0
+        self.done = Future()  # only a failure completes it: the plant ends a good run
+        self.failure: str | None = None
         self._command_bytes = b""  # the last answer, sent again for a re-sent state
         self._internals_wires: dict[tuple, JointStateWire] = {}
         out_qos = graph_qos(transient_local=True)  # a late recorder still gets them
         self.pub_command = self.create_publisher(JointState, JOINT_COMMANDS, out_qos)
         self.pub_reference = self.create_publisher(JointState, REFERENCE, out_qos)
         self.pub_internals = self.create_publisher(JointState, INTERNALS, out_qos)
-        self.create_subscription(JointState, JOINT_STATES, self._on_state, graph_qos(),
-                                 raw=True)
+        self.source = SingleSource(self, JointState, JOINT_STATES, self._on_state, graph_qos())
+        self.create_timer(0.1, self._poll_sources)
         e = self.config.estimate
         self.get_logger().info(
             f"controller: law={self.runner.law.name}, model estimate M={e.M}, m1={e.m1}, "
@@ -79,7 +95,29 @@ class ControllerNode(Node):
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"])
         return accept()
 
+    def _poll_sources(self) -> None:
+        for line in self.source.poll():
+            self.get_logger().error(f"controller: {line}")
+
+    def _fail(self, message: str) -> None:
+        if not self.done.done():
+            self.failure = message
+            self.get_logger().error(f"controller: {message}")
+            self.done.set_result(EXIT_FAILURE)
+
+    def _check_error(self, stamp: int, q, q_nominal) -> None:
+        limit = self._values["max_error"]
+        if not limit:
+            return
+        for name, unit, value, nominal in zip(JOINT_NAMES, ("rad", "rad", "m"), q, q_nominal):
+            if abs(value - nominal) > limit:
+                return self._fail(
+                    f"tracking error of {name} {value - nominal:+.4g} {unit} at "
+                    f"t={stamp / 1e9:.3f} s, beyond max_error={limit} {unit}: the run diverged")
+
     def _on_state(self, data: bytes) -> None:
+        if self.done.done():
+            return
         stamp, q, qd, applied, reason = decode_state(data)
         if reason is not None:
             self.refused += 1
@@ -95,6 +133,7 @@ class ControllerNode(Node):
         self._command_bytes = COMMAND_WIRE.encode(stamp, (), (), answer.effort)
         self.pub_command.publish(self._command_bytes)  # first: the plant is waiting for it
         out = answer.output
+        self._check_error(stamp, q, out.q_nominal)
         self.pub_reference.publish(REFERENCE_WIRE.encode(stamp, out.q_nominal, out.qd_nominal,
                                                          out.qdd_demand))
         key = (self.runner.law.name, *out.internals)
@@ -106,7 +145,16 @@ class ControllerNode(Node):
 
     def shutdown_hook(self) -> None:
         wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals))
-        self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}")
+        self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "
+                               f"from strangers {self.source.chain.refused}")
+        if path := self._values.get("status_file"):
+            status = {"node": "controller", "failure": self.failure, "refused": self.refused,
+                      "refused_by_topic": {JOINT_STATES: self.source.chain.refused},
+                      "strangers": self.source.strangers, "counts": self.runner.counts}
+            try:
+                Path(path).write_text(json.dumps(status, indent=1) + "\n")
+            except OSError as err:
+                self.get_logger().error(f"controller: could not write {path}: {err}")
 
 
 def main(args=None):

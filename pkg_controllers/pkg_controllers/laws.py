@@ -30,6 +30,7 @@ from pkg_common.validation import (
     ParameterError,
     check_fifo_priority,
     require_choice,
+    require_nonnegative,
     require_positive,
 )
 from pkg_plant.params import MODELS, PlantParams
@@ -154,8 +155,10 @@ def _prefixes() -> dict:
 
 def defaults() -> dict:
     """The controller node's parameters and their defaults."""
+    # max_error [rad | m]: a tracking error |q - q^N| beyond it on any axle fails the run
+    # (0 = no check); the sweeps call a point diverged at the same 1 rad.
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
-              "nominal_dt": 0.001, "fifo_priority": 0}
+              "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": ""}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():
@@ -170,6 +173,7 @@ def configure(values: dict) -> ControllerConfig:
     """Parameter values -> a validated ControllerConfig; raises ParameterError."""
     require_positive("effort_limit", values["effort_limit"])
     require_positive("nominal_dt", values["nominal_dt"])
+    require_nonnegative("max_error", values.get("max_error", 0.0))
     check_fifo_priority(values.get("fifo_priority", 0))  # the node's, not the law's
     configs = {}
     try:

@@ -27,7 +27,7 @@ def params(**kw):
 class Tap(Node):
     """Records /joint_states, /joint_commands and /controller/internals; can publish states."""
 
-    def __init__(self, context):
+    def __init__(self, context, publish: bool = False):
         super().__init__("tap", context=context)
         self.states, self.commands, self.internals = [], [], []
         qos = graph_qos()
@@ -35,7 +35,9 @@ class Tap(Node):
         self.create_subscription(JointState, "/joint_commands", self.commands.append, qos)
         self.create_subscription(JointState, "/controller/internals", self.internals.append,
                                  graph_qos(transient_local=True))
-        self.pub = self.create_publisher(JointState, "/joint_states", qos)
+        # Only where it stands in for the plant: beside a plant it would be a second
+        # publisher on /joint_states, whose states the controller refuses.
+        self.pub = self.create_publisher(JointState, "/joint_states", qos) if publish else None
 
 
 @pytest.mark.parametrize("law", ["slotine_li", "fpt_svd"])
@@ -88,7 +90,7 @@ def test_switching_law_on_a_running_node_keeps_every_state_answered(ros_context)
 ])
 def test_bad_state_gets_no_command(ros_context, bad):
     controller = ControllerNode(context=ros_context)
-    tap = Tap(ros_context)
+    tap = Tap(ros_context, publish=True)
     msg = {"names": JOINT_NAMES, "position": (0.6, -0.4, 0.0), "velocity": (0.0, 0.0, 0.0),
            **bad}
     with spinning(ros_context, controller, tap):
@@ -102,7 +104,7 @@ def test_bad_state_gets_no_command(ros_context, bad):
 
 def test_a_repeated_state_gets_the_same_answer_without_a_second_update(ros_context):
     controller = ControllerNode(context=ros_context)
-    tap = Tap(ros_context)
+    tap = Tap(ros_context, publish=True)
     with spinning(ros_context, controller, tap):
         wait_until(lambda: tap.pub.get_subscription_count() >= 2, 10, "discovery")
         for _ in range(2):

@@ -5,20 +5,22 @@ plant's next step, t_n + dt (dt learnt from the stamps of two states; the profil
 function of t, so the values are the same whenever they are computed). The plant then has it
 before the command for that step arrives, and waits on the controller alone. A state that was
 not answered ahead of time (the first two, a re-sent one) gets its own disturbance first.
-``sync:=realtime``: publishes for each ``/clock`` tick of the plant.
+``sync:=realtime``: answers every ``/joint_states`` with the disturbance for its own stamp (the
+plant holds the newest). It listens to ``/joint_states`` in both modes, so the plant's start gate,
+which counts that topic's subscribers, waits for it (it listened to ``/clock`` in realtime, and
+the plant then waited for a third subscriber that never came).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from pkg_common.messages import graph_qos
-from pkg_common.names import CLOCK, DISTURBANCE, JOINT_NAMES, JOINT_STATES
+from pkg_common.names import DISTURBANCE, JOINT_NAMES, JOINT_STATES
 from pkg_common.parameters import declare, refuse
 from pkg_common.runner import run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, header_stamp_ns
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from .profiles import configure, defaults, make_profile
@@ -62,11 +64,8 @@ class DisturbanceNode(Node):
         self._sent_ahead: int | None = None  # and the stamp answered ahead of time
         self.pub = self.create_publisher(JointState, DISTURBANCE, graph_qos(transient_local=True))
         # Only the stamp of what arrives matters: raw bytes, never a message object.
-        if self._values["sync"] == "lockstep":
-            self.create_subscription(JointState, JOINT_STATES, self._on_state, graph_qos(),
-                                     raw=True)
-        else:
-            self.create_subscription(Clock, CLOCK, self._on_tick, 10, raw=True)
+        on_state = self._on_state if self._values["sync"] == "lockstep" else self._on_tick
+        self.create_subscription(JointState, JOINT_STATES, on_state, graph_qos(), raw=True)
         self.get_logger().info(f"disturbance: profile={self.config.profile} "
                                f"sync={self._values['sync']}")
 
@@ -83,7 +82,7 @@ class DisturbanceNode(Node):
         self.published += 1
 
     def _on_tick(self, data: bytes) -> None:
-        """Realtime: a clock tick, answered with the disturbance for its stamp."""
+        """Realtime: a state, answered with the disturbance for its stamp."""
         stamp_ns = self._stamp(data)
         if stamp_ns is not None:
             self._publish(stamp_ns)

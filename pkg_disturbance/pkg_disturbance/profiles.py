@@ -14,8 +14,8 @@ import numpy as np
 from pkg_common.validation import (
     ParameterError,
     require_choice,
+    require_count,
     require_nonnegative,
-    require_positive,
     require_vector,
 )
 
@@ -26,6 +26,10 @@ Profile = Callable[[float], tuple]
 DEFAULT_AMPLITUDE = (90.0, 120.0, 150.0)
 DEFAULT_OMEGA = (2.1, 1.7, 1.3)
 DEFAULT_PHASE = (0.0, 1.0, 2.0)
+# Every step evaluates components x 3 sinusoids (noise) or k x 3 (multisine): bounded so that a
+# step stays well inside a realtime period (components:=1000000 ran 690 steps in 58 s).
+MAX_COMPONENTS = 1024
+MAX_MULTISINE_TERMS = 256
 
 
 @dataclass(frozen=True)
@@ -49,15 +53,19 @@ class DisturbanceConfig:
         if self.stop and self.stop <= self.start:
             raise ParameterError("stop", self.stop, f"must be 0 or > start ({self.start})")
         k = len(self.amplitude) // 3 if self.profile == "multisine" else 1
-        if self.profile == "multisine" and (k < 1 or len(self.amplitude) != 3 * k):
-            raise ParameterError("amplitude", self.amplitude, "multisine: 3·k values, k >= 1")
+        if self.profile == "multisine" and not (1 <= k <= MAX_MULTISINE_TERMS
+                                                and len(self.amplitude) == 3 * k):
+            raise ParameterError("amplitude", self.amplitude, "multisine: 3·k values, "
+                                 f"1 <= k <= {MAX_MULTISINE_TERMS}")
         for name in ("amplitude", "omega", "phase"):
             require_vector(name, getattr(self, name), 3 * k)
         require_vector("omega_end", self.omega_end)
         low, high = require_vector("band", self.band, 2)
         if not 0 < low < high:
             raise ParameterError("band", self.band, "must be [low, high] Hz with 0 < low < high")
-        require_positive("components", self.components)
+        require_count("components", self.components, MAX_COMPONENTS)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ParameterError("seed", self.seed, "must be an integer >= 0")
         if self.profile == "chirp" and not self.stop:
             raise ParameterError("stop", self.stop, "chirp needs a stop time (> start)")
         if self.profile == "replay" and not self.bag:

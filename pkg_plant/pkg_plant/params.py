@@ -16,9 +16,12 @@ from pkg_common.validation import (
     require_choice,
     require_nonnegative,
     require_positive,
+    require_range,
 )
 
 MODELS = ("paper", "lagrangian")
+MASS_RANGE = (1.0e-3, 1.0e6)  # [kg] eq (10) divides by the masses (H^-1)
+LENGTH_RANGE = (1.0e-3, 1.0e3)  # [m] and by the lengths
 
 
 class PlantProducts(NamedTuple):
@@ -50,9 +53,11 @@ class PlantParams:
                              self.M + m1 + m2, -m1 * g * L1, -m2 * g * L2)
 
     def validate(self, prefix: str = "") -> PlantParams:
-        for name in ("M", "m1", "m2", "L1", "L2"):
-            require_positive(prefix + name, getattr(self, name))
-        require_nonnegative(prefix + "g", self.g)
+        for name in ("M", "m1", "m2"):
+            require_range(prefix + name, getattr(self, name), *MASS_RANGE, " kg")
+        for name in ("L1", "L2"):
+            require_range(prefix + name, getattr(self, name), *LENGTH_RANGE, " m")
+        require_range(prefix + "g", self.g, 0.0, 1.0e3, " m/s^2")
         return self
 
 

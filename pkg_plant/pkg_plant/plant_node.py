@@ -7,9 +7,11 @@ the lockstep watchdog and, in ``sync:=realtime``, the wall-clock loop.
 
 from __future__ import annotations
 
+import json
 import sys
 import threading
 import time
+from pathlib import Path
 
 from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
 from pkg_common.names import (
@@ -28,6 +30,7 @@ from pkg_common.runner import (
     run_node,
     wait_acknowledged,
 )
+from pkg_common.sources import SingleSource
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite, encode_clock
 from rclpy.node import Node
@@ -63,7 +66,8 @@ class PlantNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, defaults(), self._on_set_parameters)
+        self._values = declare(self, {**defaults(), "status_file": ""},
+                               self._on_set_parameters)
         settings, config, initial = configure(self._values)
         if settings.fifo_priority:
             apply_fifo_priority(self, settings.fifo_priority)
@@ -76,12 +80,14 @@ class PlantNode(Node):
         self.pub_state = self.create_publisher(JointState, JOINT_STATES, out_qos)
         self.pub_friction = self.create_publisher(JointState, FRICTION, out_qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, out_qos)
-        self.sub_command = self.create_subscription(
-            JointState, JOINT_COMMANDS, self._on_command, graph_qos(), raw=True)
+        # Each input from its one publisher (pkg_common.sources): a stranger is named, refused.
+        self.sub_command = SingleSource(self, JointState, JOINT_COMMANDS, self._on_command,
+                                        graph_qos())
         self.sub_disturbance = None
         if settings.use_disturbance:
-            self.sub_disturbance = self.create_subscription(
-                JointState, DISTURBANCE, self._on_disturbance, graph_qos(), raw=True)
+            self.sub_disturbance = SingleSource(self, JointState, DISTURBANCE,
+                                                self._on_disturbance, graph_qos())
+        self.sources = [src for src in (self.sub_command, self.sub_disturbance) if src]
         self.periods = PeriodStats(round(settings.late_tolerance * 1e9))
         self._started_wall = None
         self._created = self._last_progress = time.monotonic()
@@ -114,6 +120,8 @@ class PlantNode(Node):
         except ParameterError as err:
             return refuse(str(err))
         self._values, self.plant.settings = changed, settings
+        for watch in self.plant.watches.values():
+            watch.timeout_ns = round(settings.input_timeout * 1e9)
         return accept()
 
     # ---- inputs -------------------------------------------------------------------------
@@ -131,7 +139,7 @@ class PlantNode(Node):
             return self._refuse(JOINT_COMMANDS, reason)
         if self.settings.sync == "lockstep" and not self._running():
             return
-        reason = self.plant.offer_command(stamp, effort)
+        reason = self.plant.offer_command(stamp, effort, time.monotonic_ns())
         if reason is not None:
             return self._refuse(JOINT_COMMANDS, reason)
         self._try_lockstep_step()
@@ -142,7 +150,7 @@ class PlantNode(Node):
             return self._refuse(DISTURBANCE, reason)
         if self.settings.sync == "lockstep" and not self._running():
             return
-        reason = self.plant.offer_disturbance(stamp, effort)
+        reason = self.plant.offer_disturbance(stamp, effort, time.monotonic_ns())
         if reason is not None:
             return self._refuse(DISTURBANCE, reason)
         self._try_lockstep_step()
@@ -185,24 +193,53 @@ class PlantNode(Node):
             now = time.perf_counter_ns()
             self.periods.record(now - previous, now - deadline)
             previous = now
-            if not self._advance(*self.plant.realtime_inputs()):
+            drive, disturbance, events = self.plant.realtime_inputs(time.monotonic_ns())
+            if events and not self._watchdog(events):
                 return
+            if not self._advance(drive, disturbance):
+                return
+
+    def _watchdog(self, events) -> bool:
+        """Log the inputs' outage events at once; False when one ends the run."""
+        s = self.settings
+        for event in events:
+            line = event.describe(s.input_timeout, s.outage_limit)
+            if event.kind == "fatal":
+                self._finish(EXIT_FAILURE, line)
+                return False
+            if event.kind == "start":
+                self.get_logger().warn(f"{line}; {event.topic} "
+                                       + ("dropped" if event.topic == DISTURBANCE else
+                                          f"answered with stale_action={s.stale_action}"))
+            else:
+                self.get_logger().info(line)
+        return True
 
     # ---- start gate, watchdog, end -------------------------------------------------------
     def _peers_missing(self) -> str | None:
         need = self.settings.min_subscribers
+        for source in self.sources:
+            if source.publisher_count() > 1:
+                self._finish(EXIT_FAILURE, (
+                    f"{source.publisher_count()} publishers on {source.topic} before the "
+                    f"start: {source.describe_publishers()}; the plant accepts one (another "
+                    "graph or a stranger in this ROS_DOMAIN_ID?)"))
+                return "a single publisher per input"
         if self.pub_state.get_subscription_count() < need:
             return f"{need} subscriber(s) on {JOINT_STATES}"
         if self.settings.sync == "lockstep" and need > 0:
-            if self.sub_command.get_publisher_count() < 1:
+            if self.sub_command.publisher_count() < 1:
                 return f"a publisher on {JOINT_COMMANDS}"
-            if self.sub_disturbance is not None and self.sub_disturbance.get_publisher_count() < 1:
+            if self.sub_disturbance is not None and self.sub_disturbance.publisher_count() < 1:
                 return f"a publisher on {DISTURBANCE}"
         return None
 
     def _on_timer(self) -> None:
         if self.done.done():
             return
+        for source in self.sources:
+            for line in source.poll():
+                self.get_logger().error(f"plant: {line}")
         now, s = time.monotonic(), self.settings
         if self._started_wall is None:
             missing = self._peers_missing()
@@ -214,11 +251,11 @@ class PlantNode(Node):
             return
         if s.sync != "lockstep":
             return
-        if now - self._last_progress > s.command_timeout:
+        if now - self._last_progress > s.input_timeout:
             self._finish(EXIT_FAILURE, (
                 f"no {' and '.join(self.plant.missing())} stamped "
                 f"t={self.plant.step * s.dt:.3f} s for step {self.plant.step} within "
-                f"command_timeout={s.command_timeout} s"))
+                f"command_timeout={s.input_timeout} s"))
         elif now - max(self._last_progress, self._last_resend) > s.resend_period:
             self._last_resend = now
             self.plant.counts["resends"] += 1
@@ -229,6 +266,10 @@ class PlantNode(Node):
         self.get_logger().info(f"plant: peers present, starting ({self.settings.sync})")
         self._publish_state()
         if self.settings.sync == "realtime":
+            # Silence counts from the start when the plant waited for its peers; a plant run
+            # open-loop (min_subscribers:=0) watches an input only once it has been heard.
+            if self.settings.min_subscribers > 0:
+                self.plant.start_watches(time.monotonic_ns())
             # The loop thread must get the GIL as soon as it wakes, not after the default 5 ms
             # switch interval of a busy executor thread.
             sys.setswitchinterval(1e-4)
@@ -249,7 +290,26 @@ class PlantNode(Node):
             else:
                 self.get_logger().error(f"plant: {message} ({summary})")
             self.failure = message
+            self._write_status(code, message, wall)
             self.done.set_result(code)
+
+    def _write_status(self, code: int, message: str | None, wall_s: float) -> None:
+        """The run's figures for run_experiment's verdict and report (``status_file``)."""
+        path = self._values.get("status_file")
+        if not path:
+            return
+        s, plant = self.settings, self.plant
+        status = {"node": "plant", "code": code, "failure": message, "sync": s.sync,
+                  "steps": plant.step, "wall_s": round(wall_s, 3), "counts": dict(plant.counts),
+                  "refused_by_topic": {src.topic: src.chain.refused for src in self.sources},
+                  "strangers": [x for src in self.sources for x in src.strangers]}
+        if s.sync == "realtime":
+            status["realtime"] = self.periods.quality(plant.step, plant.counts["stale"])
+            status["inputs"] = plant.quality()
+        try:
+            Path(path).write_text(json.dumps(status, indent=1) + "\n")
+        except OSError as err:
+            self.get_logger().error(f"plant: could not write status_file {path}: {err}")
 
     def shutdown_hook(self) -> None:
         self._stop.set()

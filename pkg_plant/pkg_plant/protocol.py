@@ -6,8 +6,13 @@ An answer to an earlier state is stale and dropped; a command stamped ahead of t
 A disturbance may come one step early (stamped t_n + dt, kept for the next step): the
 disturbance node sends it with its answer to state n, off the plant's round trip.
 ``sync:=realtime``: every period integrates with the latest command held (zero-order hold);
-a period whose command does not answer its own state counts as stale. In both modes the drive
-actually applied (after saturation) is what the next state reports as its effort.
+a period whose command does not answer its own state counts as stale. A command (or
+disturbance) is accepted only for one of the states published within ``command_timeout``
+(its stamp on the step grid, not ahead of t_n, not older than the one held); an input silent
+for longer is in an outage (:mod:`pkg_plant.watchdog`): the command is then held or zeroed
+(``stale_action``), the disturbance dropped, and past ``outage_limit`` the run fails. In both
+modes the drive actually applied (after saturation) is what the next state reports as its
+effort, and a drive at ``effort_limit`` for longer than ``saturation_limit`` fails the run.
 """
 
 from __future__ import annotations
@@ -17,9 +22,11 @@ from collections import deque
 from typing import NamedTuple
 
 import numpy as np
+from pkg_common.names import DISTURBANCE, JOINT_COMMANDS, JOINT_NAMES
 
 from .run_settings import RunSettings
 from .stepper import ZERO3, PlantState, PlantStepper, saturate
+from .watchdog import InputWatch
 
 
 class Advance(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
@@ -43,15 +50,41 @@ class PlantRun:
         self.disturbance = None  # realtime: the latest held
         self._disturbances: dict[int, tuple] = {}  # lockstep: by stamp, t_n and t_n + dt
         self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
+        self._at_limit_steps = 0  # consecutive steps with a drive at effort_limit
+        timeout = settings.input_timeout
+        self.watches = {topic: InputWatch(topic, timeout, settings.outage_limit)
+                        for topic in (JOINT_COMMANDS, DISTURBANCE)
+                        if topic == JOINT_COMMANDS or settings.use_disturbance}
 
     @property
     def t_ns(self) -> int:
         return self.step * self.settings.dt_ns
 
     # ---- inputs: each returns a refusal reason, or None ---------------------------------
-    def offer_command(self, stamp_ns: int, effort) -> str | None:
+    def _not_a_state(self, stamp_ns: int) -> str | None:
+        """Realtime: why ``stamp_ns`` cannot be a state the plant published, or None."""
+        t_ns = self.t_ns
+        if stamp_ns > t_ns:
+            return f"stamp {stamp_ns} ns is ahead of the state t_n={t_ns} ns"
+        if stamp_ns % self.settings.dt_ns:
+            return f"stamp {stamp_ns} ns is not on the step grid (dt={self.settings.dt} s)"
+        return None
+
+    def _too_old(self, stamp_ns: int) -> bool:
+        return stamp_ns < self.t_ns - round(self.settings.input_timeout * 1e9)
+
+    def offer_command(self, stamp_ns: int, effort, now_ns: int = 0) -> str | None:
+        """``now_ns``: the wall time of receipt (realtime's watchdog)."""
         if self.settings.sync == "realtime":
+            reason = self._not_a_state(stamp_ns)
+            if reason is not None:
+                return reason
+            held = self.command
+            if self._too_old(stamp_ns) or (held is not None and stamp_ns < held[0]):
+                self.counts["stale"] += 1  # older than command_timeout, or overtaken
+                return None
             self.command = (stamp_ns, effort)
+            self.watches[JOINT_COMMANDS].heard(now_ns, stamp_ns)
             return None
         if stamp_ns < self.t_ns:
             self.counts["stale"] += 1  # an answer to a state already integrated
@@ -61,9 +94,15 @@ class PlantRun:
         self.command = effort
         return None
 
-    def offer_disturbance(self, stamp_ns: int, effort) -> str | None:
+    def offer_disturbance(self, stamp_ns: int, effort, now_ns: int = 0) -> str | None:
         if self.settings.sync == "realtime":
+            reason = self._not_a_state(stamp_ns)
+            if reason is not None:
+                return reason
+            if self._too_old(stamp_ns):
+                return None
             self.disturbance = effort
+            self.watches[DISTURBANCE].heard(now_ns, stamp_ns)
             return None
         t_ns = self.t_ns
         if stamp_ns < t_ns:
@@ -94,12 +133,31 @@ class PlantRun:
             self._disturbances = {stamp: f for stamp, f in pending.items() if stamp >= next_ns}
         return command, disturbance
 
-    def realtime_inputs(self):
-        """The held command (counted stale unless it answers state n) and disturbance."""
+    def start_watches(self, now_ns: int) -> None:
+        """Realtime: the run starts now; an input's silence counts from here."""
+        for watch in self.watches.values():
+            watch.start(now_ns)
+
+    def realtime_inputs(self, now_ns: int = 0):
+        """(drive, disturbance, watchdog events) for this period: the held command (counted
+        stale unless it answers state n; in an outage held or zeroed by ``stale_action``) and
+        the held disturbance (dropped in an outage)."""
+        sim_s = self.step * self.settings.dt
+        events = [e for e in (w.check(now_ns, sim_s) for w in self.watches.values()) if e]
         held = self.command
         if held is None or held[0] != self.t_ns:
             self.counts["stale"] += 1
-        return (held[1] if held is not None else ZERO3), self.disturbance or ZERO3
+        drive = held[1] if held is not None else ZERO3
+        if self.settings.stale_action == "zero" and self.watches[JOINT_COMMANDS].in_outage:
+            drive = ZERO3
+        watch = self.watches.get(DISTURBANCE)
+        disturbance = ZERO3 if watch is None or watch.in_outage else self.disturbance or ZERO3
+        return drive, disturbance, events
+
+    def quality(self) -> dict:
+        """Realtime: each input's outages (count, the longest silence [s])."""
+        return {topic: {"outages": w.outages, "longest_outage_s": round(w.longest_s, 6)}
+                for topic, w in self.watches.items()}
 
     # ---- stepping ------------------------------------------------------------------------
     def advance(self, drive, disturbance) -> Advance:
@@ -107,6 +165,18 @@ class PlantRun:
         s = self.settings
         self.drive, clipped = saturate(drive, s.effort_limit)
         self.counts["saturated"] += clipped
+        limit = s.effort_limit
+        a, b, c = self.drive
+        if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
+            self._at_limit_steps += 1
+            if self._at_limit_steps * s.dt > s.saturation_limit:
+                axle = JOINT_NAMES[max(range(3), key=lambda i: abs(self.drive[i]))]
+                return Advance(self.t_ns, self.state.bristle_state, ZERO3, True, (
+                    f"drive of {axle} at effort_limit={limit:g} for {self._at_limit_steps} "
+                    f"steps ({self._at_limit_steps * s.dt:.3f} s, longer than "
+                    f"saturation_limit={s.saturation_limit} s) at t={self.step * s.dt:.3f} s"))
+        else:
+            self._at_limit_steps = 0
         stamp, bristle = self.t_ns, self.state.bristle_state
         result = self.stepper.step(self.state, self.drive, disturbance, s.dt)
         nxt = result.state
@@ -126,10 +196,10 @@ class PlantRun:
 
     def summary(self, wall_s: float) -> str:
         sim, c = self.step * self.settings.dt, self.counts
-        speed = sim / wall_s if wall_s > 0 else float("inf")
-        return (f"{self.step} steps, {sim:.3f} s simulated in {wall_s:.3f} s wall "
-                f"({speed:.2f}x real time); refused {c['refused']}, stale {c['stale']}, "
-                f"resends {c['resends']}, saturated {c['saturated']}")
+        # A run that never started (no peers) has no speed to report.
+        speed = f" in {wall_s:.3f} s wall ({sim / wall_s:.2f}x real time)" if wall_s > 0 else ""
+        return (f"{self.step} steps, {sim:.3f} s simulated{speed}; refused {c['refused']}, "
+                f"stale {c['stale']}, resends {c['resends']}, saturated {c['saturated']}")
 
 
 class PeriodStats:
@@ -144,6 +214,17 @@ class PeriodStats:
         self.periods_ns.append(period_ns)
         self.late += lateness_ns > self.late_tolerance_ns
 
+    def quality(self, steps: int, stale: int) -> dict:
+        """The realtime figures of merit, for the run's status and report."""
+        periods = np.array(self.periods_ns)[1:] / 1e6 if len(self.periods_ns) > 1 else None
+        return {"late": self.late, "late_pct": round(100 * self.late / max(1, steps), 3),
+                "stale": stale,
+                "answered_pct": round(100 * max(0.0, 1 - stale / max(1, steps)), 3),
+                "period_median_ms": None if periods is None else
+                round(float(np.median(periods)), 4),
+                "period_p99_ms": None if periods is None else
+                round(float(np.percentile(periods, 99)), 4)}
+
     def summary(self, steps: int, stale: int) -> str:
         if not self.periods_ns:
             return ""
@@ -153,4 +234,4 @@ class PeriodStats:
         return (f", periods median {np.median(periods):.3f} ms, p99 "
                 f"{np.percentile(periods, 99):.3f} ms, late {self.late} "
                 f"({100 * self.late / max(1, steps):.2f} %), answered in their period "
-                f"{100 * (1 - stale / max(1, steps)):.2f} %")
+                f"{100 * max(0.0, 1 - stale / max(1, steps)):.2f} %")

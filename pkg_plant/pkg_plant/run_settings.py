@@ -19,6 +19,11 @@ from .params import PAPER_FRICTION, LuGreParams, PlantConfig, PlantParams
 from .stepper import PlantState
 
 SYNC_MODES = ("lockstep", "realtime")
+STALE_ACTIONS = ("hold", "zero")
+# command_timeout = 0 means the mode's own: lockstep waits this long for an answer before it
+# fails the run; in realtime an input silent this long is in an outage (DESIGN: Time).
+DEFAULT_COMMAND_TIMEOUT = {"lockstep": 5.0, "realtime": 0.05}  # [s]
+DT_MIN = 1.0e-6  # [s] a 1 MHz loop; below, stamps in ns lose the step's digits
 LUGRE_FIELDS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction", "stribeck_velocity")
 
 
@@ -30,7 +35,10 @@ class RunSettings:
     duration: float = 20.0  # simulated time to run [s]; 0 runs until stopped
     dt: float = 0.001  # integration step [s]
     use_disturbance: bool = False  # wait for / apply /disturbance
-    command_timeout: float = 5.0  # lockstep: longest wait for an answer [s]
+    command_timeout: float = 0.0  # [s] see DEFAULT_COMMAND_TIMEOUT; 0 = the mode's default
+    stale_action: str = "hold"  # realtime, in a command outage: 'hold' the last, or 'zero'
+    outage_limit: float = 0.5  # realtime: an input silent longer than this fails the run [s]
+    saturation_limit: float = 0.5  # a drive at effort_limit longer than this fails [s]
     effort_limit: float = 1.0e5  # drive saturation per axle [N·m | N]
     min_subscribers: int = 1  # matched /joint_states subscribers needed to start
     start_timeout: float = 30.0  # longest wait for those peers [s]
@@ -44,15 +52,30 @@ class RunSettings:
         require_choice("sync", self.sync, SYNC_MODES)
         require_nonnegative("duration", self.duration)
         require_positive("dt", self.dt)
-        if self.dt > 0.1:
-            raise ParameterError("dt", self.dt, "must be <= 0.1 s")
-        for name in ("command_timeout", "effort_limit", "start_timeout", "resend_period",
-                     "max_velocity", "max_position", "late_tolerance"):
+        if not DT_MIN <= self.dt <= 0.1:
+            raise ParameterError("dt", self.dt, f"must be in {DT_MIN}..0.1 s")
+        if abs(self.dt * 1e9 - round(self.dt * 1e9)) > 1e-3:  # stamps t_n = n dt in ns
+            raise ParameterError("dt", self.dt, "must be a whole number of nanoseconds")
+        if self.duration and self.duration < self.dt:
+            raise ParameterError("duration", self.duration, f"must be 0 (until stopped) or at "
+                                 f"least one step, dt={self.dt} s")
+        require_nonnegative("command_timeout", self.command_timeout)
+        require_choice("stale_action", self.stale_action, STALE_ACTIONS)
+        for name in ("effort_limit", "start_timeout", "resend_period", "max_velocity",
+                     "max_position", "late_tolerance", "outage_limit", "saturation_limit"):
             require_positive(name, getattr(self, name))
+        if self.sync == "realtime" and self.outage_limit <= self.input_timeout:
+            raise ParameterError("outage_limit", self.outage_limit, "must be longer than "
+                                 f"command_timeout ({self.input_timeout} s)")
         if not isinstance(self.min_subscribers, int) or self.min_subscribers < 0:
             raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
         check_fifo_priority(self.fifo_priority)
         return self
+
+    @cached_property
+    def input_timeout(self) -> float:
+        """``command_timeout``, or the mode's default where it is 0 [s]."""
+        return self.command_timeout or DEFAULT_COMMAND_TIMEOUT.get(self.sync, 5.0)
 
     @cached_property  # read every step; the settings are frozen
     def dt_ns(self) -> int:

@@ -1,0 +1,111 @@
+"""One expected publisher per input: a stranger on the same topic is named and refused.
+
+rclpy 7.1.6's MessageInfo carries no publisher GID (only timestamps and the publication
+sequence number), so messages are told apart by their **publication sequence numbers**: a
+DDS writer numbers its samples 1, 2, 3, ... and a reliable reader receives them in order. The
+input's own publisher is the one whose numbers the node has been following; a message that
+does not continue that chain while more than one publisher is matched is a stranger's, and
+is refused. Alone on the topic, the chain may skip (messages lost are another check's
+business). Once no publisher is left (a node restarted by hand), the next one starts a new
+chain. A stranger's writer starts at 1, far behind the chain, so it cannot continue it unless
+it has sent as many messages as the input's own publisher; if it ever does, the two numbers
+collide and the node reports the clash. The graph (names and GIDs) is polled to name
+strangers in the log. Only :class:`SequenceChain` is pure; :class:`SingleSource` wires it to
+an rclpy subscription.
+"""
+
+from __future__ import annotations
+
+from rclpy.subscription import Subscription
+
+
+class SequenceChain:
+    """The publication sequence numbers accepted on one input. No rclpy."""
+
+    __slots__ = ("last", "refused", "clashes")
+
+    def __init__(self):
+        self.last: int | None = None  # the number of the last message accepted
+        self.refused = 0
+        self.clashes = 0  # a number seen twice: a stranger caught up with the chain
+
+    def accept(self, number: int, alone: bool) -> bool:
+        """Whether the message numbered ``number`` is the input's own; ``alone``: only one
+        publisher is matched on the topic."""
+        last = self.last
+        if last is None:
+            if not alone:  # two writers before any message: no chain to tell them apart
+                self.refused += 1
+                return False
+        elif number == last:
+            self.clashes += 1
+            self.refused += 1
+            return False
+        elif not (number == last + 1 or (alone and number > last)):
+            self.refused += 1
+            return False
+        self.last = number
+        return True
+
+    def restart(self) -> None:
+        """No publisher is left: the next one is followed from its first message."""
+        self.last = None
+
+
+def gid_text(gid) -> str:
+    return bytes(gid).hex(".", 4)
+
+
+class SingleSource:
+    """A raw subscription whose messages reach ``callback(data)`` only from the input's one
+    publisher. ``poll()`` (from a timer) names each stranger once, in ``strangers``."""
+
+    def __init__(self, node, msg_type, topic: str, callback, qos):
+        self.node, self.topic, self._callback = node, topic, callback
+        self.chain = SequenceChain()
+        self.strangers: list[dict] = []  # {'topic', 'node', 'gid'}, in the order they came
+        self._known: set[str] = set()
+        self._own: str | None = None  # the GID of the input's own publisher, once seen alone
+        self.sub = node.create_subscription(msg_type, topic, self._on_message, qos, raw=True)
+        # Ask for the message info: rclpy 7.1.6's EventsExecutor then passes (data, info) as
+        # ONE tuple, while the Python executors pass two arguments; _on_message takes either.
+        self.sub._callback_type = Subscription.CallbackType.WithMessageInfo
+
+    def _on_message(self, data, info=None) -> None:
+        if info is None:
+            data, info = data
+        alone = self.sub.get_publisher_count() <= 1
+        if self.chain.accept(info["publication_sequence_number"], alone):
+            if self._own is None and alone:  # once: who the input's own publisher is
+                infos = self.node.get_publishers_info_by_topic(self.topic)
+                if len(infos) == 1:
+                    self._own = gid_text(infos[0].endpoint_gid)
+            self._callback(data)
+
+    def publisher_count(self) -> int:
+        return self.sub.get_publisher_count()
+
+    def poll(self) -> list[str]:
+        """The graph's publishers on the topic: a line for each stranger not named before."""
+        infos = self.node.get_publishers_info_by_topic(self.topic)
+        if not infos:
+            self.chain.restart()
+            self._own = None
+            return []
+        gids = {gid_text(i.endpoint_gid): i for i in infos}
+        lines = []
+        for gid, info in gids.items():
+            if gid == self._own or gid in self._known or len(gids) == 1:
+                continue
+            self._known.add(gid)
+            name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            self.strangers.append({"topic": self.topic, "node": name, "gid": gid})
+            lines.append(f"a second publisher on {self.topic}: node '{name}' (GID {gid}); "
+                         "only the input's own publisher is accepted, its messages are "
+                         "refused")
+        return lines
+
+    def describe_publishers(self) -> str:
+        infos = self.node.get_publishers_info_by_topic(self.topic)
+        return ", ".join(f"'{i.node_namespace.rstrip('/')}/{i.node_name}' (GID "
+                         f"{gid_text(i.endpoint_gid)})" for i in infos)
