@@ -29,10 +29,17 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pkg_common.domains import private_domain, stale_ports_warning
+from pkg_common.domains import (
+    DomainBusy,
+    DomainLock,
+    locked_private_domain,
+    participants,
+    stale_ports_warning,
+)
 from pkg_common.names import GRAPH_TOPICS
 
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
+from .verdict import Verdict, judge
 
 EXIT_BAD_PARAMETER = 2
 # No node gets SCHED_FIFO (``fifo_priority``) by default. Plant and controller at FIFO 50 ran
@@ -98,6 +105,7 @@ class RunResult:
     wall_s: float
     failed: str = ""
     nodes: dict = field(default_factory=dict)
+    verdict: Verdict | None = None
 
 
 class Stopped(Exception):
@@ -128,18 +136,21 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
     # Realtime: a drain every 2 ms, not 20. A 20 ms drain (about 140 messages taken and written
     # at once) held a core long enough that 35-70 % of the stale periods fell in two tenths of
     # its phase; at 2 ms the phase is flat (benchmarks.bench_realtime prints it).
+    status = {node: out / "logs" / f"{node}.status.json" for node in ("plant", "controller")}
+    # max_publishers: one publisher per topic in this graph; more is a mixed bag.
     commands = {"recorder": ["pkg_mcap.recorder_node", *common,
-                             *p("recorder", output=out, topics=topics,
+                             *p("recorder", output=out, topics=topics, max_publishers=1,
                                 sim_clock="true" if lockstep else "false",
                                 **({} if lockstep else {"drain_period": REALTIME_DRAIN_PERIOD}))],
                 "controller": ["pkg_controllers.controller_node", *common,
-                               *p("controller", law=law)]}
+                               *p("controller", law=law,
+                                  status_file=status["controller"])]}
     if disturbed:
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
-                            min_subscribers=len(commands))]
+                            min_subscribers=len(commands), status_file=status["plant"])]
     return commands
 
 
@@ -153,15 +164,55 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
                    out: Path = Path("runs/run"), domain: int | None = None,
                    extra: dict | None = None, log=print, compose: bool = False) -> RunResult:
     out = Path(out)
+    if compose and sync == "realtime":
+        raise ExperimentError("experiment", "--compose runs every node on one executor, which "
+                              "cannot keep a 1 kHz realtime loop (23 % of periods late): "
+                              "realtime runs use separate processes; drop --compose")
     commands = build_commands(scenario, law, sync, duration, out, extra)  # checks everything
-    if domain is None:  # the caller's domain, else a private one
-        try:
-            domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or private_domain()
-        except RuntimeError as err:
-            raise ExperimentError("experiment", str(err)) from None
+    lock = claim_domain(domain)
+    try:
+        return _run_locked(scenario, law, sync, duration, out, lock.domain, commands, log,
+                           compose)
+    finally:
+        lock.release()
+
+
+def claim_domain(domain: int | None) -> DomainLock:
+    """The run's domain, locked for the run: the one given (``--domain``, else
+    ROS_DOMAIN_ID), refused when another run holds it or when participants that are not part
+    of this run are already there; else a free one drawn and locked in one step."""
+    if domain is None:
+        domain = int(os.environ.get("ROS_DOMAIN_ID") or 0) or None
+    try:
+        if domain is None:
+            return locked_private_domain()
+        lock = DomainLock(domain)
+    except (DomainBusy, RuntimeError) as err:
+        raise ExperimentError("experiment", f"{err}; choose another domain (unset "
+                              "ROS_DOMAIN_ID to draw a free one)") from None
+    present = participants(domain)
+    if present:
+        lock.release()
+        who = "; ".join(f"pid {pid} ({cmd[:80]})" for pid, cmd in sorted(present.items()))
+        raise ExperimentError("experiment", f"ROS_DOMAIN_ID={domain} already has ROS "
+                              f"participants that are not part of this run: {who}. Their "
+                              "messages would mix with the run's; choose another domain "
+                              "(unset ROS_DOMAIN_ID to draw a free one)")
+    return lock
+
+
+def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compose):
     created = prepare_out(out)
     logs = out / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
+    try:
+        logs.mkdir(parents=True, exist_ok=True)
+        (logs / ".writable").touch()
+        (logs / ".writable").unlink()
+    except OSError as err:
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        raise ExperimentError("experiment", f"--out {out}: cannot write there "
+                              f"({err.strerror or err})") from None
     nodes = build_nodes(commands, logs, compose)
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE",
@@ -181,14 +232,14 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
         while plant.proc.poll() is None:
             for node in nodes[:-1]:
                 if node.proc.poll() is not None:
-                    raise ExperimentError(node.name, f"exited with {node.proc.returncode} "
+                    raise ExperimentError(node.name, f"{exit_text(node.proc.returncode)} "
                                           f"before the plant finished:\n{node.tail()}")
             try:
                 plant.proc.wait(timeout=0.2)
             except subprocess.TimeoutExpired:
                 pass
         if plant.proc.returncode != 0:
-            raise ExperimentError(plant.name, f"exited with {plant.proc.returncode}:\n"
+            raise ExperimentError(plant.name, f"{exit_text(plant.proc.returncode)}:\n"
                                   f"{plant.tail()}")
     except ExperimentError as err:
         failed, code = err.node, 1
@@ -212,12 +263,24 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
     broken = next((n for n in nodes if n.proc is not None and n.proc.returncode), None)
     if code == 0 and broken is not None:
         failed, code = broken.name, 1
-        log(f"experiment: FAILED: {broken.name} exited with {broken.proc.returncode}:\n"
+        log(f"experiment: FAILED: {broken.name} {exit_text(broken.proc.returncode)}:\n"
             f"{broken.tail()}")
     if created and EXIT_BAD_PARAMETER in codes.values():
         shutil.rmtree(out, ignore_errors=True)  # refused at start-up: leave nothing behind
         code = EXIT_BAD_PARAMETER
-    return RunResult(out, code, time.monotonic() - started, failed, codes)
+    result = RunResult(out, code, time.monotonic() - started, failed, codes)
+    result.verdict = judge(code, failed, logs)
+    return result
+
+
+def exit_text(code: int) -> str:
+    """'exited with 1', or 'was killed by SIGKILL' for a node a signal ended."""
+    if code is not None and code < 0:
+        try:
+            return f"was killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"was killed by signal {-code}"
+    return f"exited with {code}"
 
 
 def _raise_stopped(signum, frame):
@@ -268,6 +331,7 @@ def main(argv=None) -> int:
         print(f"experiment: a node refused its parameters; nothing kept in {out}",
               file=sys.stderr)
         return result.code
+    verdict = result.verdict or Verdict("failed" if result.code else "ok")
     if (out / "metadata.yaml").exists():
         from pkg_analysis.analyze import analyse
         from pkg_analysis.report import table
@@ -275,14 +339,19 @@ def main(argv=None) -> int:
 
         try:
             summaries, _, _ = analyse([out], out / "analysis", make_figures=False,
-                                      log=lambda m: print(m, file=sys.stderr))
+                                      log=lambda m: print(m, file=sys.stderr),
+                                      extra=verdict.markdown())
             print(table(summaries))
         except BagError as err:
             print(f"no metrics: {err}", file=sys.stderr)
-    print(f"experiment: {'ok' if result.code == 0 else 'failed'} in {result.wall_s:.1f} s; "
-          f"bag and logs in {out}", file=sys.stderr)
+        except OSError as err:  # a full disk: the bag and logs are what there is
+            print(f"no report: cannot write {out / 'analysis'} ({err.strerror or err})",
+                  file=sys.stderr)
+    for line in verdict.quality_lines():
+        print(f"experiment: {line}", file=sys.stderr)
+    print(f"experiment: {verdict.line()} ({result.wall_s:.1f} s); bag and logs in {out}",
+          file=sys.stderr)
     return result.code
-
 
 if __name__ == "__main__":
     raise SystemExit(main())

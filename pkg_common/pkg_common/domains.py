@@ -18,9 +18,12 @@ files lack. So a private domain is one whose ports have no file at all.
 from __future__ import annotations
 
 import argparse
+import fcntl
+import os
 import random
 import re
 import sys
+import tempfile
 from pathlib import Path
 
 # docs.ros.org, "About Domain ID": 0-101 are safe on Linux; above, the ports fall into the
@@ -93,17 +96,119 @@ def stale_ports_warning(domain: int) -> str | None:
             f"--clean {domain}) or choose another domain")
 
 
+LOCK_DIR = Path(tempfile.gettempdir()) / "adaptive_control_lab_domains"
+
+
+class DomainBusy(RuntimeError):
+    """The domain is held by another run (its lock), or has participants of others."""
+
+
+class DomainLock:
+    """An exclusive lock on one domain for the life of a run (flock: the kernel releases it
+    when the holder dies, even by SIGKILL). Two runs drawn or given the same domain at the
+    same instant cannot both hold it; a random draw alone could not tell them apart."""
+
+    def __init__(self, domain: int, lock_dir: Path = LOCK_DIR):
+        self.domain = domain
+        lock_dir.mkdir(parents=True, exist_ok=True)
+        self.path = lock_dir / f"{domain}.lock"
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(self._fd, 64, 0).decode(errors="replace").strip() or "?"
+            os.close(self._fd)
+            raise DomainBusy(f"ROS_DOMAIN_ID={domain} is in use by another run (pid "
+                             f"{holder})") from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, f"{os.getpid()}\n".encode(), 0)
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)  # closing the descriptor releases the flock
+            self._fd = -1
+
+
+def is_locked(domain: int, lock_dir: Path = LOCK_DIR) -> bool:
+    try:
+        DomainLock(domain, lock_dir).release()
+    except DomainBusy:
+        return True
+    except OSError:  # a lock folder we cannot use: no run could lock it either
+        return False
+    return False
+
+
 def private_domain(rng: random.Random | None = None, candidates=SAFE_DOMAINS,
-                   shm_dir: Path = SHM_DIR) -> int:
+                   shm_dir: Path = SHM_DIR, lock_dir: Path = LOCK_DIR) -> int:
     """A domain from ``candidates``, drawn at random among those without any shared-memory
-    port file: no graph runs there, and none was killed there."""
+    port file (no graph runs there, and none was killed there) and not locked by a run."""
     taken = domains_with_ports(shm_dir)
-    free = [d for d in candidates if d not in taken]
+    free = [d for d in candidates if d not in taken and not is_locked(d, lock_dir)]
     if not free:
         raise RuntimeError(f"every ROS domain in {min(candidates)}-{max(candidates)} "
-                           f"holds Fast DDS shared-memory ports in {shm_dir}: stop the graphs "
-                           "there or remove the ports that killed processes left")
+                           f"holds Fast DDS shared-memory ports in {shm_dir} or is locked by "
+                           "a run: stop the graphs there or remove the ports that killed "
+                           "processes left")
     return (rng or random.Random()).choice(free)
+
+
+def locked_private_domain(rng: random.Random | None = None, candidates=SAFE_DOMAINS,
+                          shm_dir: Path = SHM_DIR, lock_dir: Path = LOCK_DIR) -> DomainLock:
+    """:func:`private_domain`, locked: the draw and the lock are one step."""
+    taken = domains_with_ports(shm_dir)
+    free = [d for d in candidates if d not in taken]
+    (rng or random.Random()).shuffle(free)
+    for domain in free:
+        try:
+            return DomainLock(domain, lock_dir)
+        except DomainBusy:
+            continue
+    raise RuntimeError(f"every ROS domain in {min(candidates)}-{max(candidates)} holds Fast "
+                       f"DDS shared-memory ports in {shm_dir} or is locked by a run")
+
+
+def _socket_inodes(ports: range) -> set[str]:
+    """The inodes of this machine's UDP sockets bound to one of ``ports`` (/proc/net/udp*):
+    every RTPS participant of a domain binds its discovery and data ports there, whatever
+    its vendor."""
+    inodes = set()
+    for table in ("/proc/net/udp", "/proc/net/udp6"):
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if len(fields) > 9 and int(fields[1].rsplit(":", 1)[1], 16) in ports:
+                inodes.add(fields[9])
+    return inodes
+
+
+def participants(domain: int, exclude=()) -> dict[int, str]:
+    """pid -> command line of the processes on this machine (in this network namespace) with
+    a socket on ``domain``'s RTPS ports: its ROS participants. Processes in ``exclude`` (and
+    this one) are left out."""
+    inodes = _socket_inodes(domain_ports(domain))
+    found = {}
+    if not inodes:
+        return found
+    skip = {os.getpid(), *exclude}
+    for fd_dir in Path("/proc").glob("[0-9]*/fd"):
+        pid = int(fd_dir.parent.name)
+        if pid in skip:
+            continue
+        try:
+            links = {os.readlink(fd) for fd in fd_dir.iterdir()}
+        except OSError:  # the process ended, or is not ours to read
+            continue
+        if any(f"socket:[{inode}]" in links for inode in inodes):
+            try:
+                cmd = (fd_dir.parent / "cmdline").read_bytes().replace(b"\0", b" ")
+            except OSError:
+                cmd = b"?"
+            found[pid] = cmd.decode(errors="replace").strip()
+    return found
 
 
 def remove_stale_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:

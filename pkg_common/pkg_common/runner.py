@@ -118,7 +118,8 @@ def wait_acknowledged(node, publishers, timeout_s: float = 2.0) -> list[str]:
         node.exit_code = EXIT_FAILURE
         node.get_logger().error(
             f"{node.get_name()}: messages on {', '.join(unacknowledged)} not acknowledged by "
-            f"every subscriber within {timeout_s} s: a recorder among them lacks some")
+            f"every subscriber within {timeout_s} s: a subscriber stopped acknowledging "
+            "(killed, stopped or stalled; a recorder would lack them)")
     return unacknowledged
 
 

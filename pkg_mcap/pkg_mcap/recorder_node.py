@@ -24,7 +24,9 @@ without a second /clock subscription for a time source.
 
 from __future__ import annotations
 
+import errno
 import importlib
+import os
 import time
 from datetime import datetime
 from pathlib import Path
@@ -38,6 +40,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
 
 from .bag_writer import BagWriter, qos_dict
 from .cdr import CdrError, stamp_ns
@@ -95,7 +98,8 @@ class RecorderNode(Node):
         v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
                            "flush_period": 1.0, "discovery_period": 0.05,
                            "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
-                           "drain_period": 0.02, "batch_scheduling": True},
+                           "drain_period": 0.02, "batch_scheduling": True,
+                           "max_publishers": 0},
                     lambda params: refuse("recorder parameters are fixed; restart to change"))
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:
@@ -104,6 +108,9 @@ class RecorderNode(Node):
             raise ParameterError("drain_period", v["drain_period"],
                                  f"must be <= {DRAIN_PERIOD_MAX} s (the readers hold "
                                  f"{RECORDER_DEPTH} messages a topic between drains)")
+        if isinstance(v["max_publishers"], bool) or not 0 <= v["max_publishers"] <= 1000:
+            raise ParameterError("max_publishers", v["max_publishers"],
+                                 "an integer in 0..1000 (0 = any number)")
         if v["compression"] not in ("zstd", "lz4", "none"):
             raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
         output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
@@ -119,13 +126,20 @@ class RecorderNode(Node):
         self.lost: dict[str, int] = {}  # topic -> messages the middleware reported lost
         self.sequences: dict[str, SequenceCheck] = {}
         self.exit_code = EXIT_OK  # run_node's, after the shutdown hook
+        self.done = Future()  # completed only when the recorder cannot go on (a full disk)
+        self._write_error: OSError | None = None
+        self._durable = 0  # messages on disk as of the last successful flush
+        # A recorded topic with more publishers than this is a mixed bag (another graph or a
+        # stranger in the domain): named once, and the recorder fails. 0 = any number.
+        self._max_publishers = v["max_publishers"]
+        self._crowded: set[str] = set()
         self._sim_clock = v["sim_clock"]
         self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
         self._headers: dict[str, bool] = {}
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._discovery = self.create_timer(v["discovery_period"], self._discover, clock=wall)
-        self.create_timer(v["flush_period"], self.bag.flush, clock=wall)
-        self.create_timer(v["drain_period"], self.drain, clock=wall)  # takes every message
+        self._write_timers = [self.create_timer(v["flush_period"], self._flush, clock=wall),
+                        self.create_timer(v["drain_period"], self._drain_safely, clock=wall)]
         self._discover()
         self.batch_scheduling = v["batch_scheduling"]
         self.get_logger().info(f"recorder: writing {self.bag.folder}")
@@ -224,7 +238,51 @@ class RecorderNode(Node):
     def drain(self) -> int:
         """Take what the middleware holds for us (every drain_period, and at shutdown);
         returns how many were taken."""
+        if self._max_publishers:
+            self._check_publishers()
         return sum(self._take_all(t, s) for t, s in self.subscriptions_by_topic.items())
+
+    def _check_publishers(self) -> None:
+        for topic, sub in self.subscriptions_by_topic.items():
+            if topic in self._crowded or sub.get_publisher_count() <= self._max_publishers:
+                continue
+            self._crowded.add(topic)
+            self.exit_code = EXIT_FAILURE
+            names = ", ".join(f"'{i.node_namespace.rstrip('/')}/{i.node_name}'"
+                              for i in self.get_publishers_info_by_topic(topic))
+            self.get_logger().error(
+                f"recorder: {topic} has {sub.get_publisher_count()} publishers ({names}), more "
+                f"than the graph's {self._max_publishers}: the bag mixes their messages")
+
+    def _drain_safely(self) -> None:
+        try:
+            self.drain()
+        except OSError as err:
+            self._cannot_write(err)
+
+    def _flush(self) -> None:
+        try:
+            self.bag.flush()
+            self._durable = sum(t.count for t in self.bag.topics.values())
+        except OSError as err:
+            self._cannot_write(err)
+
+    def _cannot_write(self, err: OSError) -> None:
+        """The disk is full (or gone): stop writing, say so in one line, and fail."""
+        if self._write_error is not None:
+            return
+        self._write_error = err
+        for timer in self._write_timers:
+            timer.cancel()
+        taken = sum(t.count for t in self.bag.topics.values())
+        what = "no space left" if err.errno == errno.ENOSPC else (err.strerror or str(err))
+        self.get_logger().error(
+            f"recorder: {what} on {mount_point(self.bag.folder)} after {taken} messages; "
+            f"the bag holds the {self._durable} flushed before it (bag.sh info "
+            f"{self.bag.folder} reads them)")
+        self.exit_code = EXIT_FAILURE
+        if not self.done.done():
+            self.done.set_result(EXIT_FAILURE)
 
     def destroy_node(self) -> None:
         for sub in self.subscriptions_by_topic.values():
@@ -235,9 +293,14 @@ class RecorderNode(Node):
         super().destroy_node()
 
     def shutdown_hook(self) -> None:
+        if self._write_error is not None:
+            return  # said at once; closing would only fail again
         started = time.monotonic()
-        drained = self.drain()
-        meta = self.bag.close()
+        try:
+            drained = self.drain()
+            meta = self.bag.close()
+        except OSError as err:
+            return self._cannot_write(err)
         counts = {t["topic_metadata"]["name"]: t["message_count"]
                   for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]}
         self.get_logger().info(f"recorder: closed {self.bag.folder} in "
@@ -252,6 +315,14 @@ class RecorderNode(Node):
             self.get_logger().error(
                 f"recorder: the bag lacks {sum(skipped.values())} message(s) whose publication "
                 f"sequence numbers were skipped: {skipped}")
+
+
+def mount_point(path: Path) -> str:
+    """The mount point of the filesystem that holds ``path`` (the DEVICE a user knows)."""
+    path = Path(os.path.abspath(path))
+    while not os.path.ismount(path) and path != path.parent:
+        path = path.parent
+    return str(path)
 
 
 def own_process(context) -> RecorderNode:

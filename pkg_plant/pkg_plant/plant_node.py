@@ -227,7 +227,9 @@ class PlantNode(Node):
                 return "a single publisher per input"
         if self.pub_state.get_subscription_count() < need:
             return f"{need} subscriber(s) on {JOINT_STATES}"
-        if self.settings.sync == "lockstep" and need > 0:
+        # Both modes: a realtime run that started before the command path had matched began
+        # with an outage (0.21 s of silence in a no-fault FPT/SVD run).
+        if need > 0:
             if self.sub_command.publisher_count() < 1:
                 return f"a publisher on {JOINT_COMMANDS}"
             if self.sub_disturbance is not None and self.sub_disturbance.publisher_count() < 1:

@@ -1,0 +1,80 @@
+"""One verdict per run: ``ok``, ``degraded`` (finished, but with outages, late periods over a
+threshold, or refused messages: each named) or ``failed``; and the realtime figures of merit.
+
+Read from the status files the plant and the controller write at their end (``status_file``,
+JSON) and the run's exit code. No rclpy.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# Late periods above this share make a realtime run ``degraded``. Measured on this two-core
+# machine, idle: 0.1-0.4 % late in runs with no fault (README: "Realtime runs").
+LATE_DEGRADED_PCT = 1.0
+
+
+@dataclass
+class Verdict:
+    kind: str  # 'ok' | 'degraded' | 'failed'
+    reasons: list = field(default_factory=list)
+    quality: dict = field(default_factory=dict)  # realtime figures, when the run had them
+
+    def line(self) -> str:
+        return self.kind + (": " + "; ".join(self.reasons) if self.reasons else "")
+
+    def quality_lines(self) -> list[str]:
+        q = self.quality
+        if not q:
+            return []
+        lines = [f"realtime: late {q['late']} periods ({q['late_pct']:.2f} %), answered in "
+                 f"their period {q['answered_pct']:.2f} %, stale {q['stale']}, periods median "
+                 f"{q['period_median_ms']} ms, p99 {q['period_p99_ms']} ms"]
+        for topic, watch in q.get("inputs", {}).items():
+            lines.append(f"realtime: {topic}: {watch['outages']} outage(s), longest silence "
+                         f"{watch['longest_outage_s']:.3f} s")
+        return lines
+
+    def markdown(self) -> str:
+        text = ["", "## Run verdict", "", f"**{self.kind}**" + (
+            "" if not self.reasons else ": " + "; ".join(self.reasons)), ""]
+        text += [f"- {line}" for line in self.quality_lines()]
+        return "\n".join(text) + "\n"
+
+
+def _status(logs: Path, node: str) -> dict:
+    try:
+        return json.loads((logs / f"{node}.status.json").read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def judge(code: int, failed: str, logs: Path) -> Verdict:
+    """The run's verdict from its exit code (``failed`` names the node) and status files."""
+    plant, controller = _status(logs, "plant"), _status(logs, "controller")
+    quality = dict(plant.get("realtime") or {})
+    if quality:
+        quality["inputs"] = plant.get("inputs", {})
+    if code != 0:
+        reason = plant.get("failure") or controller.get("failure") or \
+            (f"{failed} failed (see its log)" if failed else "")
+        return Verdict("failed", [reason] if reason else [], quality)
+    reasons = []
+    for topic, watch in quality.get("inputs", {}).items():
+        if watch["outages"]:
+            reasons.append(f"{watch['outages']} outage(s) of {topic}, the longest "
+                           f"{watch['longest_outage_s']:.3f} s")
+    if quality and quality["late_pct"] > LATE_DEGRADED_PCT:
+        reasons.append(f"{quality['late_pct']:.2f} % of periods late (over "
+                       f"{LATE_DEGRADED_PCT} %)")
+    refused = plant.get("counts", {}).get("refused", 0) + controller.get("refused", 0)
+    if refused:
+        reasons.append(f"{refused} malformed or mis-stamped message(s) refused")
+    for status in (plant, controller):
+        for topic, count in status.get("refused_by_topic", {}).items():
+            if count:
+                reasons.append(f"{count} message(s) on {topic} refused from a second "
+                               "publisher")
+    return Verdict("degraded" if reasons else "ok", reasons, quality)
