@@ -10,9 +10,10 @@ from __future__ import annotations
 import difflib
 from pathlib import Path
 
-import yaml
 from pkg_common.names import NODES
 from pkg_common.validation import ParameterError, coerce, parameter_kind
+
+from pkg_common import rcl_yaml
 
 
 class ExperimentError(RuntimeError):
@@ -42,6 +43,23 @@ def scenario_file(name: str) -> Path:
         raise ExperimentError("experiment", f"unknown scenario '{name}'; one of "
                               + ", ".join(scenarios()))
     return path
+
+
+def read_scenario(path: Path) -> dict:
+    """A scenario file read as rcl reads a params file; a YAML error is one line naming the
+    file and the line."""
+    try:
+        document = rcl_yaml.loads(path.read_text())
+    except rcl_yaml.YamlError as err:
+        where = f", line {err.line}" if err.line else ""
+        raise ExperimentError("experiment", f"scenario file {path}{where}: {err}") from None
+    except OSError as err:
+        raise ExperimentError("experiment", f"scenario file {path}: {err.strerror}") from None
+    if document is None:
+        return {}
+    if not isinstance(document, dict):
+        raise ExperimentError("experiment", f"scenario file {path}: not a mapping of nodes")
+    return document
 
 
 def law_names() -> tuple:
@@ -83,8 +101,12 @@ def _node_values(node: str, defaults: dict, file_values: dict, overrides: dict,
                 hint = f"; did you mean '{near[0]}'?" if near else ""
                 raise ExperimentError(node, f"'{name}' (from {source}) is not a parameter of "
                                       f"{node}{hint}")
-            if isinstance(value, str) and source == label:
-                value = yaml.safe_load(value) if value.strip() else value
+            if isinstance(value, str) and source == label and value.strip():
+                try:  # as rcl reads `-p NAME:=VALUE` (1e3 is a float), not as YAML 1.1
+                    value = rcl_yaml.loads(value)
+                except rcl_yaml.YamlError as err:
+                    raise ExperimentError(node, f"--param {name}:={value}: not a YAML value "
+                                          f"({err})") from None
             try:
                 values[name] = coerce(name, value, parameter_kind(defaults[name]))
             except ParameterError as err:
@@ -114,7 +136,7 @@ def node_values(scenario: str, law: str, sync: str, duration: float, extra: dict
     if law not in law_names():
         raise ExperimentError("experiment", f"unknown law '{law}'; one of "
                               + ", ".join(law_names()))
-    document = yaml.safe_load(scenario_file(scenario).read_text()) or {}
+    document = read_scenario(scenario_file(scenario))
     sections = {n: _flatten((document.get(n) or {}).get("ros__parameters", {})) for n in NODES}
     fixed = {"plant": {"sync": sync, "duration": duration}, "controller": {"law": law},
              "disturbance": {"sync": sync}}

@@ -33,8 +33,8 @@ class Verdict:
                  f"their period {q['answered_pct']:.2f} %, stale {q['stale']}, periods median "
                  f"{q['period_median_ms']} ms, p99 {q['period_p99_ms']} ms"]
         for topic, watch in q.get("inputs", {}).items():
-            lines.append(f"realtime: {topic}: {watch['outages']} outage(s), longest silence "
-                         f"{watch['longest_outage_s']:.3f} s")
+            lines.append(f"realtime: {topic}: {watch['outages']} outage(s), longest gap "
+                         f"between messages {1e3 * watch.get('longest_gap_s', 0):.1f} ms")
         return lines
 
     def markdown(self) -> str:

@@ -94,6 +94,7 @@ class PlantNode(Node):
         self._last_resend = 0.0
         self._lock = threading.Lock()
         self._thread = None
+        self._awaiting_answer = False  # realtime: the first state is out, not yet answered
         self._stop = threading.Event()
         self._progress_steps = max(1, round(5.0 / settings.dt))  # a log line per 5 s simulated
         self.create_timer(0.02, self._on_timer)
@@ -143,6 +144,7 @@ class PlantNode(Node):
         if reason is not None:
             return self._refuse(JOINT_COMMANDS, reason)
         self._try_lockstep_step()
+        self._first_answers()
 
     def _on_disturbance(self, data: bytes) -> None:
         stamp, effort, reason = decode_effort(data)
@@ -154,6 +156,7 @@ class PlantNode(Node):
         if reason is not None:
             return self._refuse(DISTURBANCE, reason)
         self._try_lockstep_step()
+        self._first_answers()
 
     # ---- stepping ------------------------------------------------------------------------
     def _publish_state(self) -> None:
@@ -252,6 +255,14 @@ class PlantNode(Node):
                              f"{missing}")
             return
         if s.sync != "lockstep":
+            if self._awaiting_answer:
+                if now - self._started_wall > s.start_timeout:
+                    self._finish(EXIT_FAILURE, f"no answer to the first state within "
+                                 f"start_timeout={s.start_timeout} s: waiting for "
+                                 f"{' and '.join(self._first_missing())}")
+                else:
+                    self.plant.counts["resends"] += 1
+                    self._publish_state()  # until the command path has matched both ways
             return
         if now - self._last_progress > s.input_timeout:
             self._finish(EXIT_FAILURE, (
@@ -268,15 +279,34 @@ class PlantNode(Node):
         self.get_logger().info(f"plant: peers present, starting ({self.settings.sync})")
         self._publish_state()
         if self.settings.sync == "realtime":
-            # Silence counts from the start when the plant waited for its peers; a plant run
-            # open-loop (min_subscribers:=0) watches an input only once it has been heard.
-            if self.settings.min_subscribers > 0:
-                self.plant.start_watches(time.monotonic_ns())
-            # The loop thread must get the GIL as soon as it wakes, not after the default 5 ms
-            # switch interval of a busy executor thread.
-            sys.setswitchinterval(1e-4)
-            self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
-            self._thread.start()
+            # With peers, the wall-clock loop starts once the first state has been answered:
+            # the plant's reader can match the controller's writer a moment after the
+            # controller's reader matched the plant's, and answers sent before are lost (no-
+            # fault runs then began with 0.1-0.2 s of silence, an outage). Open-loop
+            # (min_subscribers:=0), at once.
+            self._awaiting_answer = self.settings.min_subscribers > 0
+            if not self._awaiting_answer:
+                self._start_loop()
+
+    def _first_missing(self) -> list[str]:
+        missing = [] if self.plant.command is not None else [JOINT_COMMANDS]
+        if self.settings.use_disturbance and self.plant.disturbance is None:
+            missing.append(DISTURBANCE)
+        return missing
+
+    def _first_answers(self) -> None:
+        """Realtime: start the loop once every input answered the first state."""
+        if self._awaiting_answer and not self._first_missing() and not self.done.done():
+            self._awaiting_answer = False
+            self.plant.start_watches(time.monotonic_ns())  # silence counts from here
+            self._start_loop()
+
+    def _start_loop(self) -> None:
+        # The loop thread must get the GIL as soon as it wakes, not after the default 5 ms
+        # switch interval of a busy executor thread.
+        sys.setswitchinterval(1e-4)
+        self._thread = threading.Thread(target=self._realtime_loop, daemon=True)
+        self._thread.start()
 
     def _finish(self, code: int, message: str | None) -> None:
         with self._lock:

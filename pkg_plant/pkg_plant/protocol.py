@@ -156,7 +156,8 @@ class PlantRun:
 
     def quality(self) -> dict:
         """Realtime: each input's outages (count, the longest silence [s])."""
-        return {topic: {"outages": w.outages, "longest_outage_s": round(w.longest_s, 6)}
+        return {topic: {"outages": w.outages, "longest_outage_s": round(w.longest_s, 6),
+                        "longest_gap_s": round(w.longest_gap_s, 6)}
                 for topic, w in self.watches.items()}
 
     # ---- stepping ------------------------------------------------------------------------

@@ -36,7 +36,7 @@ class InputWatch:
     """One realtime input: when it was last heard, and the outage it is in, if any."""
 
     __slots__ = ("topic", "timeout_ns", "limit_ns", "heard_ns", "last_stamp_ns", "in_outage",
-                 "silent_since_ns", "outages", "longest_s")
+                 "silent_since_ns", "outages", "longest_s", "longest_gap_s")
 
     def __init__(self, topic: str, timeout_s: float, limit_s: float):
         self.topic = topic
@@ -47,12 +47,15 @@ class InputWatch:
         self.silent_since_ns = 0  # in an outage: when the input was last heard before it
         self.outages = 0  # outages begun
         self.longest_s = 0.0  # the longest silence that was an outage [s]
+        self.longest_gap_s = 0.0  # the longest time between two messages, outage or not [s]
 
     def start(self, now_ns: int) -> None:
         """The run starts: silence is counted from now."""
         self.heard_ns = now_ns
 
     def heard(self, now_ns: int, stamp_ns: int) -> None:
+        if self.heard_ns is not None and now_ns - self.heard_ns > self.longest_gap_s * 1e9:
+            self.longest_gap_s = (now_ns - self.heard_ns) / 1e9
         self.heard_ns, self.last_stamp_ns = now_ns, stamp_ns
 
     def check(self, now_ns: int, sim_time_s: float) -> OutageEvent | None:
