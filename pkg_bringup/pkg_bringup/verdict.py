@@ -51,6 +51,16 @@ def _status(logs: Path, node: str) -> dict:
         return {}
 
 
+def _last_error(logs: Path, node: str) -> str:
+    """The last error line of ``node``'s log, without rcutils' prefix."""
+    try:
+        lines = (logs / f"{node}.log").read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    errors = [line.split("]: ", 1)[-1] for line in lines if "[ERROR]" in line]
+    return errors[-1] if errors else f"{node} failed (see logs/{node}.log)"
+
+
 def judge(code: int, failed: str, logs: Path) -> Verdict:
     """The run's verdict from its exit code (``failed`` names the node) and status files."""
     plant, controller = _status(logs, "plant"), _status(logs, "controller")
@@ -59,7 +69,7 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
         quality["inputs"] = plant.get("inputs", {})
     if code != 0:
         reason = plant.get("failure") or controller.get("failure") or \
-            (f"{failed} failed (see its log)" if failed else "")
+            (_last_error(logs, failed) if failed else "")
         return Verdict("failed", [reason] if reason else [], quality)
     reasons = []
     for topic, watch in quality.get("inputs", {}).items():

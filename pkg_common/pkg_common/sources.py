@@ -16,7 +16,12 @@ an rclpy subscription.
 
 from __future__ import annotations
 
+import time
+
 from rclpy.subscription import Subscription
+
+UNKNOWN = "_NODE_NAME_UNKNOWN_"  # rmw's name for an endpoint whose node is not known yet
+NAME_WAIT_S = 1.0  # [s] how long a stranger's log line waits for its node's name
 
 
 class SequenceChain:
@@ -65,6 +70,7 @@ class SingleSource:
         self.chain = SequenceChain()
         self.strangers: list[dict] = []  # {'topic', 'node', 'gid'}, in the order they came
         self._known: set[str] = set()
+        self._first_seen: dict[str, float] = {}  # a stranger's GID -> when it was seen
         self._own: str | None = None  # the GID of the input's own publisher, once seen alone
         self.sub = node.create_subscription(msg_type, topic, self._on_message, qos, raw=True)
         # Ask for the message info: rclpy 7.1.6's EventsExecutor then passes (data, info) as
@@ -94,8 +100,14 @@ class SingleSource:
             return []
         gids = {gid_text(i.endpoint_gid): i for i in infos}
         lines = []
+        now = time.monotonic()
         for gid, info in gids.items():
             if gid == self._own or gid in self._known or len(gids) == 1:
+                continue
+            # The node's name travels apart from the endpoint (ros_discovery_info): wait a
+            # moment for it, so that the line names the node.
+            first = self._first_seen.setdefault(gid, now)
+            if info.node_name == UNKNOWN and now - first < NAME_WAIT_S:
                 continue
             self._known.add(gid)
             name = f"{info.node_namespace.rstrip('/')}/{info.node_name}"

@@ -278,8 +278,8 @@ class RecorderNode(Node):
         what = "no space left" if err.errno == errno.ENOSPC else (err.strerror or str(err))
         self.get_logger().error(
             f"recorder: {what} on {mount_point(self.bag.folder)} after {taken} messages; "
-            f"the bag holds the {self._durable} flushed before it (bag.sh info "
-            f"{self.bag.folder} reads them)")
+            f"the bag holds those that reached the disk, at least the {self._durable} "
+            f"flushed before it (scripts/bag.sh info {self.bag.folder})")
         self.exit_code = EXIT_FAILURE
         if not self.done.done():
             self.done.set_result(EXIT_FAILURE)
