@@ -43,7 +43,10 @@ def ros_domain(monkeypatch) -> int:
     shared-memory port of an earlier graph is left); subprocesses inherit it through the env."""
     domain = private_domain(_rng)
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    # LOCALHOST as the lab carries it out (loopback-only sockets: pkg_common.discovery)
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.delenv("ROS_STATIC_PEERS", raising=False)
+    set_default_environment()
     return domain
 
 

@@ -39,10 +39,21 @@ def one_line(proc, code, *words):
     (["--param", "plant:durration:=1"], ("'durration'", "did you mean 'duration'")),
     (["--param", "robot:x:=1"], ("robot:x:=1", "NODE:NAME:=VALUE")),
     (["--law", "pid"], ("unknown law 'pid'",)),
+    # each of these once hung the graph or ended in a traceback
+    (["--param", "plant:dt:=1.0e-10"], ("plant", "'dt'", "1e-06..0.1")),
+    (["--param", "plant:duration:=0.0004"], ("plant", "'duration'", "at least one step")),
+    (["--param", "plant:L1:=1.0e-300"], ("plant", "'L1'", "0.001..1000 m")),
+    (["--param", "controller:model.m1:=1.0e-300"], ("controller", "'model.m1'", "kg")),
+    (["--param", "disturbance:seed:=-1"], ("disturbance", "'seed'", ">= 0")),
+    (["--param", "disturbance:components:=1000000"], ("disturbance", "'components'", "1024")),
+    (["--param", "plant:outage_limit:=0.01"], ("plant", "'outage_limit'", "command_timeout")),
+    (["--param", "plant:stale_action:=drift"], ("plant", "'stale_action'", "hold, zero")),
+    (["--sync", "realtime", "--compose"], ("--compose", "separate processes")),
 ])
 def test_bad_arguments_are_refused_before_anything_starts(tmp_path, args, words):
     out = tmp_path / "run"
-    base = ["--scenario", "friction", "--law", "slotine_li", "--out", out]
+    scenario = "disturbance" if "disturbance:" in " ".join(args) else "friction"
+    base = ["--scenario", scenario, "--law", "slotine_li", "--out", out]
     if "--law" in args:
         base = base[:2] + base[4:]
     proc = script("run_experiment.sh", *base, *args)
@@ -145,3 +156,22 @@ def test_svd_grid_far_from_every_point_has_finite_weights():
     assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0)
     assert np.argmax(w) == int(np.argmin((grid.points[:, 0] - 40) ** 2
                                           + (grid.points[:, 1] + 35) ** 2))
+
+
+def test_a_float_in_exponent_form_is_taken_as_the_node_takes_it(tmp_path):
+    """`1e3` is a float for rcl (the node accepted it) but a string for YAML 1.1."""
+    out = tmp_path / "run"
+    proc = script("run_experiment.sh", "--scenario", "friction", "--law", "fpt_svd",
+                  "--duration", "0.2", "--out", out, "--param", "controller:fpt_svd.K:=1e3")
+    assert proc.returncode == 0, proc.stderr  # it was refused as "must be a number" before
+
+
+def test_a_scenario_with_a_yaml_error_is_one_line_with_its_file_and_line(tmp_path):
+    from pkg_bringup.checks import ExperimentError, read_scenario
+
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("plant:\n  ros__parameters:\n    dt: [0.001\n    friction: true\n")
+    with pytest.raises(ExperimentError) as err:
+        read_scenario(bad)
+    text = str(err.value)
+    assert str(bad) in text and "line " in text and len(text.splitlines()) == 1

@@ -6,7 +6,6 @@ import os
 import signal
 import sys
 import threading
-from pathlib import Path
 from typing import Callable
 
 import rclpy
@@ -16,24 +15,22 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
+from .discovery import FASTDDS_PROFILE, PROFILES_VARIABLE, configure_environment  # noqa: F401
 from .validation import ParameterError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETER = 0, 1, 2
 EXECUTORS = ("events", "single")
-PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
-FASTDDS_PROFILE = Path(__file__).with_name("fastdds_profile.xml")
 
 
 def set_default_environment() -> None:
-    """Localhost discovery unless the user chose otherwise (DESIGN: Runtime), and the lab's
-    Fast DDS profile unless the user names a profiles file of their own (Fast DDS 2.14 reads
-    only FASTRTPS_DEFAULT_PROFILES_FILE). The profile (``fastdds_profile.xml`` says why, with
-    the measurements) sets four things: NACK suppression 5 ms (the separate graph 7-26 %
-    faster), heartbeats every 100 ms, readers up to 20,000 samples, and a participant
-    announcement every 0.5 s (a process joining the graph finds the nodes within it)."""
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if not os.environ.get(PROFILES_VARIABLE):
-        os.environ[PROFILES_VARIABLE] = str(FASTDDS_PROFILE)
+    """Loopback-only discovery and transport unless the user chose otherwise (DESIGN:
+    Runtime; :mod:`pkg_common.discovery`), with the lab's Fast DDS profile unless the user
+    names a profiles file of their own (Fast DDS 2.14 reads only
+    FASTRTPS_DEFAULT_PROFILES_FILE). The profile (``fastdds_profile.xml`` says why, with the
+    measurements) sets four things: NACK suppression 5 ms (the separate graph 7-26 % faster),
+    heartbeats every 100 ms, readers up to 20,000 samples, and a participant announcement
+    every 0.5 s (a process joining the graph finds the nodes within it)."""
+    configure_environment()
 
 
 def make_executor(context):

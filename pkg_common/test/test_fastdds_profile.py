@@ -55,6 +55,7 @@ def test_the_profile_sets_announcements_writer_times_and_reader_limits_only():
 
 def test_every_node_loads_it_unless_the_user_names_a_file(monkeypatch, tmp_path):
     monkeypatch.delenv(PROFILES_VARIABLE, raising=False)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
     set_default_environment()
     assert os.environ[PROFILES_VARIABLE] == str(FASTDDS_PROFILE) and FASTDDS_PROFILE.is_file()
     own = tmp_path / "mine.xml"
@@ -125,7 +126,8 @@ def announcements(ros_domain: int, profile: Path, window_s: float = 3.0) -> int:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         sock.bind(("127.0.0.1", port))
         node = start_module("pkg_controllers.controller_node",
-                            env={PROFILES_VARIABLE: str(profile)})
+                            env={PROFILES_VARIABLE: str(profile),
+                                 "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
         try:
             sock.settimeout(30)
             assert sock.recv(65536).startswith(b"RTPS")  # the node is up

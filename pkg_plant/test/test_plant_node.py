@@ -53,14 +53,27 @@ def test_realtime_steps_every_period_with_the_command_held(ros_context):
     assert any(any(e != 0.0 for e in m.effort) for m in responder.states)
 
 
-def test_realtime_does_not_wait_for_commands(ros_context):
-    node = plant(ros_context, duration=0.2, sync="realtime")
+def test_realtime_with_a_silent_peer_waits_for_the_first_answer_then_fails(ros_context):
+    """The loop starts only once the first state is answered (a command lost while the
+    command path was still matching began runs with an outage); a peer that never answers
+    ends the run at start_timeout, naming what is missing."""
+    node = plant(ros_context, duration=0.2, sync="realtime", start_timeout=1.0)
     silent = Responder(ros_context, law=None)  # subscribes, never answers
     with spinning(ros_context, node, silent):
+        wait_until(node.done.done, 30, "the plant to give up")
+    assert node.done.result() == 1 and node.plant.step == 0
+    assert "no answer to the first state within start_timeout=1.0 s" in node.failure
+    assert "/joint_commands" in node.failure and len(silent.states) >= 2  # re-sent
+
+
+def test_realtime_open_loop_runs_on_the_held_zero_command(ros_context):
+    """min_subscribers:=0 (the plant demo): no peers, no watchdog on an input never heard."""
+    node = plant(ros_context, duration=0.2, sync="realtime", min_subscribers=0)
+    with spinning(ros_context, node):
         wait_until(node.done.done, 30, "the plant to finish")
     assert node.done.result() == 0 and node.plant.step == 200
     assert node.plant.counts["stale"] == 200  # every period ran on the held (zero) command
-    assert all(list(m.effort) == [0.0, 0.0, 0.0] for m in silent.states)
+    assert node.plant.quality()["/joint_commands"]["outages"] == 0
 
 
 BAD_COMMANDS = {

@@ -1,0 +1,218 @@
+"""Faults and strangers, end to end: each case ends in one clear verdict, never a quiet wrong
+answer. Every case asserts the exit code, the line that names the cause, no traceback, no
+process left and, where it matters, what the bag holds. Realtime runs are short, and their
+assertions hold on a loaded machine (an outage on purpose is 2-40 times the timeout)."""
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+from pkg_common.domains import DomainLock, participants, private_domain
+from pkg_mcap.reader import read_bag
+from rostest_util import start_module, wait_until
+
+ROOT = Path(__file__).resolve().parents[2]
+STRANGER = Path(__file__).with_name("stranger.py")
+
+
+def start_run(out: Path, domain: int, *args) -> subprocess.Popen:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    return subprocess.Popen(
+        ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--out", str(out), *args],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def wait_started(out: Path, proc: subprocess.Popen, timeout: float = 60) -> None:
+    log = out / "logs" / "plant.log"
+    wait_until(lambda: proc.poll() is not None or (
+        log.exists() and "starting" in log.read_text()), timeout, "the plant to start")
+    assert proc.poll() is None, proc.communicate()
+
+
+def finish(proc: subprocess.Popen, timeout: float = 90) -> tuple[int, str]:
+    _, err = proc.communicate(timeout=timeout)
+    return proc.returncode, err
+
+
+def verdict(stderr: str) -> str:
+    lines = [line for line in stderr.splitlines()
+             if line.startswith("experiment: ") and line.split()[1].rstrip(":") in
+             ("ok", "degraded", "failed")]
+    assert len(lines) == 1, stderr
+    return lines[0]
+
+
+def no_process_left(out: Path) -> bool:
+    mine = str(out)
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if mine in cmdline.read_bytes().decode(errors="replace"):
+                return False
+        except OSError:
+            continue
+    return True
+
+
+def node_pid(out: Path, module: str) -> int:
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            text = cmdline.read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if module in text and str(out) in text:
+            return int(cmdline.parent.name)
+    raise AssertionError(f"no {module} of {out} running")
+
+
+def test_a_realtime_run_with_a_disturbance_starts_and_finishes(tmp_path):
+    out = tmp_path / "run"
+    code, err = finish(start_run(out, private_domain(), "--scenario", "disturbance", "--law",
+                                 "slotine_li", "--sync", "realtime", "--duration", 2))
+    assert code == 0, err
+    assert "Traceback" not in err and "inf" + "x" not in err
+    assert verdict(err).split()[1].rstrip(":") in ("ok", "degraded")
+    assert "answered in their period" in err and "## Run verdict" in \
+        (out / "analysis" / "report.md").read_text()
+    bag = read_bag(out)
+    assert len(bag["/joint_states"]) == 2000 and len(bag["/disturbance"]) > 1900
+    assert no_process_left(out)
+
+
+def stopped_controller_run(tmp_path, seconds: float) -> tuple[int, str, Path]:
+    out = tmp_path / "run"
+    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
+                     "--sync", "realtime", "--duration", 4)
+    wait_started(out, proc)
+    pid = node_pid(out, "pkg_controllers.controller_node")
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        proc.wait(timeout=seconds)
+    except subprocess.TimeoutExpired:
+        pass
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    code, err = finish(proc)
+    return code, err, out
+
+
+def test_a_controller_stopped_for_2_s_fails_the_realtime_run_with_the_outage_named(tmp_path):
+    code, err, out = stopped_controller_run(tmp_path, 2.0)
+    assert code == 1, err
+    line = verdict(err)
+    assert line.startswith("experiment: failed: /joint_commands silent for") and \
+        "longer than outage_limit=0.5 s" in line, line
+    assert "outage: /joint_commands silent for more than command_timeout=0.05 s" in \
+        (out / "logs" / "plant.log").read_text()
+    assert "Traceback" not in err and no_process_left(out)
+
+
+def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
+    code, err, out = stopped_controller_run(tmp_path, 0.1)
+    assert code == 0, err
+    line = verdict(err)
+    assert line.startswith("experiment: degraded:") and "outage(s) of /joint_commands" in line
+    log = (out / "logs" / "plant.log").read_text()
+    assert "outage: /joint_commands silent" in log and "outage over: /joint_commands" in log
+    assert "Traceback" not in err and no_process_left(out)
+
+
+def test_a_strangers_commands_never_drive_the_plant(tmp_path):
+    """A second publisher answers every state with 777 N·m: refused and named by the plant;
+    the recorder, which heard both, fails the run (the bag mixes them)."""
+    out, domain = tmp_path / "run", private_domain()
+    proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
+                     "realtime", "--duration", 4)
+    wait_started(out, proc)
+    stranger = subprocess.run([sys.executable, str(STRANGER), "/joint_commands", "2"],
+                              capture_output=True, text=True, timeout=30,
+                              env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
+    assert "stranger sent" in stranger.stdout, stranger.stderr
+    sent = int(stranger.stdout.split()[-1])
+    code, err = finish(proc)
+    assert code == 1 and sent > 500, (sent, err)
+    assert "a second publisher on /joint_commands: node '/stranger'" in \
+        (out / "logs" / "plant.log").read_text()
+    assert "/joint_commands has 2 publishers" in verdict(err)
+    bag = read_bag(out)
+    applied = bag["/joint_states"].field("effort")
+    commands = bag["/joint_commands"].field("effort")
+    assert np.isclose(commands, 777.0).all(axis=1).sum() > 0  # the bag heard the stranger
+    assert not np.isclose(applied, 777.0).any()  # and the plant never applied it
+    assert "Traceback" not in err and no_process_left(out)
+
+
+def test_a_strangers_states_are_not_answered(tmp_path):
+    out, domain = tmp_path / "run", private_domain()
+    proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
+                     "realtime", "--duration", 4)
+    wait_started(out, proc)
+    subprocess.run([sys.executable, str(STRANGER), "/joint_states", "2"], capture_output=True,
+                   timeout=30, env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
+    code, err = finish(proc)
+    assert code == 1, err  # the recorder heard both publishers
+    log = (out / "logs" / "controller.log").read_text()
+    assert "a second publisher on /joint_states: node '/stranger'" in log
+    assert "from strangers 0" not in log and "from strangers" in log
+    # an invented state (stamped 0) answered mid-run would have restarted the law
+    assert "went back in time" not in log
+    bag = read_bag(out)
+    invented = np.isclose(bag["/joint_states"].field("position"), 3.0).all(axis=1)
+    assert invented.sum() > 500, "the bag should hold the stranger's invented states"
+    assert "Traceback" not in err and no_process_left(out)
+
+
+def test_a_second_graph_or_another_participant_in_the_domain_is_refused(tmp_path, ros_domain):
+    busy = DomainLock(ros_domain)  # another run holds the domain
+    try:
+        code, err = finish(start_run(tmp_path / "a", ros_domain, "--scenario", "exact", "--law",
+                                     "slotine_li", "--duration", 1), timeout=60)
+    finally:
+        busy.release()
+    assert code == 2 and f"ROS_DOMAIN_ID={ros_domain} is in use by another run" in err
+    assert not (tmp_path / "a").exists()
+    controller = start_module("pkg_controllers.controller_node")
+    try:
+        wait_until(lambda: controller.pid in participants(ros_domain), 20, "its sockets")
+        code, err = finish(start_run(tmp_path / "b", ros_domain, "--scenario", "exact",
+                                     "--law", "slotine_li", "--duration", 1), timeout=60)
+    finally:
+        controller.send_signal(signal.SIGINT)
+        controller.wait(timeout=20)
+    assert code == 2 and "already has ROS participants that are not part of this run" in err
+    assert "controller_node" in err and "Traceback" not in err
+    assert not (tmp_path / "b").exists()
+
+
+def test_a_killed_node_is_named_by_its_signal(tmp_path):
+    out = tmp_path / "run"
+    proc = start_run(out, private_domain(), "--scenario", "exact", "--law", "slotine_li",
+                     "--duration", 20)
+    wait_started(out, proc)
+    os.kill(node_pid(out, "pkg_controllers.controller_node"), signal.SIGKILL)
+    code, err = finish(proc)
+    assert code == 1 and "controller: was killed by SIGKILL before the plant finished" in err
+    assert "a recorder among them" not in err and no_process_left(out)
+
+
+def test_a_full_disk_stops_the_recorder_in_one_line_and_keeps_what_was_written(tmp_path):
+    """A 3 MB tmpfs (root may mount one here): a 20 s run needs about 7 MB."""
+    small = tmp_path / "small"
+    small.mkdir()
+    subprocess.run(["mount", "-t", "tmpfs", "-o", "size=3M", "tmpfs", str(small)], check=True,
+                   capture_output=True)
+    try:
+        out = small / "run"
+        code, err = finish(start_run(out, private_domain(), "--scenario", "friction", "--law",
+                                     "slotine_li", "--duration", 20))
+        assert code == 1, err
+        assert f"failed: recorder: no space left on {small} after" in verdict(err)
+        assert "Traceback" not in err and "FATAL" not in err
+        assert "Traceback" not in (out / "logs" / "recorder.log").read_text()
+        bag = read_bag(out)  # what reached the disk stays readable
+        assert bag.truncated and len(bag["/joint_states"]) > 1000
+        assert no_process_left(out)
+    finally:
+        subprocess.run(["umount", str(small)], check=True)
