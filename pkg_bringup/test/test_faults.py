@@ -21,7 +21,8 @@ STRANGER = Path(__file__).with_name("stranger.py")
 def start_run(out: Path, domain: int, *args) -> subprocess.Popen:
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
     return subprocess.Popen(
-        ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--out", str(out), *args],
+        ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--out", str(out),
+         *map(str, args)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
