@@ -26,10 +26,11 @@ def start_run(out: Path, domain: int, *args) -> subprocess.Popen:
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
-def wait_started(out: Path, proc: subprocess.Popen, timeout: float = 60) -> None:
+def wait_started(out: Path, proc: subprocess.Popen, timeout: float = 60,
+                 line: str = "starting") -> None:
     log = out / "logs" / "plant.log"
     wait_until(lambda: proc.poll() is not None or (
-        log.exists() and "starting" in log.read_text()), timeout, "the plant to start")
+        log.exists() and line in log.read_text()), timeout, "the plant to start")
     assert proc.poll() is None, proc.communicate()
 
 
@@ -86,7 +87,7 @@ def stopped_controller_run(tmp_path, seconds: float) -> tuple[int, str, Path]:
     out = tmp_path / "run"
     proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
                      "--sync", "realtime", "--duration", 4)
-    wait_started(out, proc)
+    wait_started(out, proc, line="realtime loop running")  # silence counts from here
     pid = node_pid(out, "pkg_controllers.controller_node")
     os.kill(pid, signal.SIGSTOP)
     try:

@@ -46,7 +46,8 @@ def one_line(proc, code, *words):
     (["--param", "controller:model.m1:=1.0e-300"], ("controller", "'model.m1'", "kg")),
     (["--param", "disturbance:seed:=-1"], ("disturbance", "'seed'", ">= 0")),
     (["--param", "disturbance:components:=1000000"], ("disturbance", "'components'", "1024")),
-    (["--param", "plant:outage_limit:=0.01"], ("plant", "'outage_limit'", "command_timeout")),
+    (["--sync", "realtime", "--param", "plant:outage_limit:=0.01"],
+     ("plant", "'outage_limit'", "command_timeout")),
     (["--param", "plant:stale_action:=drift"], ("plant", "'stale_action'", "hold, zero")),
     (["--sync", "realtime", "--compose"], ("--compose", "separate processes")),
 ])

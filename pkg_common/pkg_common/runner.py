@@ -11,6 +11,7 @@ from typing import Callable
 import rclpy
 from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
@@ -19,6 +20,7 @@ from .discovery import FASTDDS_PROFILE, PROFILES_VARIABLE, configure_environment
 from .validation import ParameterError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETER = 0, 1, 2
+RCLError = _rclpy.RCLError
 EXECUTORS = ("events", "single")
 
 
@@ -209,6 +211,11 @@ def run_nodes(factories, args=None, executor_factory=make_executor) -> int:
             print(f"[ERROR] {_node_name(factories[len(nodes)])}: {err}", file=sys.stderr,
                   flush=True)
             return EXIT_BAD_PARAMETER
+        except RCLError as err:  # the middleware refused the node (e.g. security asked for)
+            detail = " ".join(str(err).split(", at /")[0].split())
+            print(f"[ERROR] {_node_name(factories[min(len(nodes), len(factories) - 1)])}: "
+                  f"cannot create the node: {detail}", file=sys.stderr, flush=True)
+            return EXIT_FAILURE
         for node in nodes:
             executor.add_node(node)
         # The run ends when any node's ``done`` completes (the plant's end, or a failure the

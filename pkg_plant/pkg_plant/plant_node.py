@@ -298,6 +298,7 @@ class PlantNode(Node):
         """Realtime: start the loop once every input answered the first state."""
         if self._awaiting_answer and not self._first_missing() and not self.done.done():
             self._awaiting_answer = False
+            self.get_logger().info("plant: the first state is answered; realtime loop running")
             self.plant.start_watches(time.monotonic_ns())  # silence counts from here
             self._start_loop()
 
