@@ -2,6 +2,7 @@
 SIGKILLed node leaves are found as stale (a running node's are not), named where a node is
 not found, and removed on request."""
 
+import os
 import subprocess
 import sys
 import threading
@@ -95,3 +96,31 @@ def test_an_experiment_in_a_domain_with_stale_ports_names_them(ros_domain, tmp_p
     assert "left by a process that was killed" in warning
     assert all(str(port) in warning for port in stale)
     assert f"--clean {ros_domain}" in warning
+
+
+def test_a_locked_domain_is_never_drawn_and_the_lock_dies_with_its_holder(tmp_path):
+    """Two runs drawn at once: the draw and the lock are one step, so the second cannot get
+    the first's domain; a holder killed with SIGKILL releases it (flock)."""
+    from pkg_common.domains import DomainBusy, DomainLock, locked_private_domain
+
+    shm = tmp_path / "shm"
+    shm.mkdir()
+    first = locked_private_domain(candidates=[11, 12], shm_dir=shm, lock_dir=tmp_path)
+    second = locked_private_domain(candidates=[11, 12], shm_dir=shm, lock_dir=tmp_path)
+    assert {first.domain, second.domain} == {11, 12}
+    with pytest.raises(RuntimeError):
+        locked_private_domain(candidates=[11, 12], shm_dir=shm, lock_dir=tmp_path)
+    with pytest.raises(DomainBusy, match=f"in use by another run \\(pid {os.getpid()}\\)"):
+        DomainLock(first.domain, tmp_path)
+    first.release()
+    second.release()
+    holder = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from pathlib import Path; from pkg_common.domains import DomainLock;"
+        f"lock = DomainLock(13, Path({str(tmp_path)!r})); print('held', flush=True); "
+        "time.sleep(60)")], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(DomainBusy):
+        DomainLock(13, tmp_path)
+    holder.kill()
+    holder.wait(timeout=10)
+    DomainLock(13, tmp_path).release()  # the kernel released it with its holder
