@@ -79,7 +79,8 @@ def test_a_realtime_run_with_a_disturbance_starts_and_finishes(tmp_path):
     assert "answered in their period" in err and "## Run verdict" in \
         (out / "analysis" / "report.md").read_text()
     bag = read_bag(out)
-    assert len(bag["/joint_states"]) == 2000 and len(bag["/disturbance"]) > 1900
+    # every state once (state 0 is re-sent until the command path has matched)
+    assert len(set(bag["/joint_states"].stamp)) == 2000 and len(bag["/disturbance"]) > 1900
     assert no_process_left(out)
 
 
