@@ -66,6 +66,7 @@ class ControllerNode(Node):
         self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
                                 self._values["nominal_dt"])
         self.refused = 0
+        self._max_error = self._values["max_error"]
         self.done = Future()  # only a failure completes it: the plant ends a good run
         self.failure: str | None = None
         self._command_bytes = b""  # the last answer, sent again for a re-sent state
@@ -92,6 +93,7 @@ class ControllerNode(Node):
         if values["fifo_priority"] != self._values["fifo_priority"]:
             apply_fifo_priority(self, values["fifo_priority"])
         self._values, self.config = values, config
+        self._max_error = values["max_error"]
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"])
         return accept()
 
@@ -106,8 +108,10 @@ class ControllerNode(Node):
             self.done.set_result(EXIT_FAILURE)
 
     def _check_error(self, stamp: int, q, q_nominal) -> None:
-        limit = self._values["max_error"]
-        if not limit:
+        limit = self._max_error
+        (a, b, c), (an, bn, cn) = q, q_nominal  # every state: one expression, no loop
+        if not limit or (-limit <= a - an <= limit and -limit <= b - bn <= limit
+                         and -limit <= c - cn <= limit):
             return
         for name, unit, value, nominal in zip(JOINT_NAMES, ("rad", "rad", "m"), q, q_nominal):
             if abs(value - nominal) > limit:
