@@ -1,0 +1,315 @@
+"""One MCAP file, read whole and checked: every record the file holds, the damage found and
+where, never damaged bytes passed on as data. No rclpy.
+
+The MCAP spec gives every chunk a CRC32 of its uncompressed records (0 = not computed), the
+data section a CRC32 in its DataEnd record and the summary one in the footer. A chunk whose
+CRC does not match, whose compressed data does not decompress, or whose records do not parse is
+*damaged*: its messages are left out and reported (offset, time range, and their count from the
+message indexes that follow it), and reading goes on after it. Bytes that are not a record at
+all (a damaged length field) are skipped up to the next chunk that parses and checks. A file
+cut short ends at its last complete record (*truncated*). Counts are checked against the
+file's own statistics.
+
+Records are parsed from the file's bytes here, with mcap's record classes for everything but
+messages: mcap's StreamReader stops at the first bad byte and checks no CRC.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from dataclasses import dataclass, field
+from io import BytesIO
+from pathlib import Path
+
+import zstandard
+from mcap.data_stream import ReadDataStream
+from mcap.records import (
+    Channel,
+    Chunk,
+    DataEnd,
+    Footer,
+    MessageIndex,
+    Metadata,
+    Schema,
+    Statistics,
+)
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+_RECORD = struct.Struct("<BQ")  # opcode, length
+_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
+_CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
+OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_INDEX = 0x03, 0x04, 0x05, 0x06, 0x07
+OP_FOOTER, OP_METADATA, OP_STATISTICS, OP_DATA_END = 0x02, 0x0C, 0x0B, 0x0F
+_KNOWN = set(range(0x01, 0x11))  # Header .. DataEnd
+_FOOTER_SIZE = 9 + 20 + len(MCAP_MAGIC)  # the footer record and the closing magic
+
+
+class McapError(Exception):
+    """Not an MCAP file at all (empty, bad magic, nothing readable)."""
+
+
+@dataclass
+class Damage:
+    """A stretch of a file whose bytes were not used."""
+
+    file: str
+    offset: int  # where it starts [byte]
+    length: int  # [bytes]
+    what: str  # 'chunk CRC mismatch', 'chunk does not decompress', 'unreadable bytes', ...
+    start_ns: int | None = None  # a damaged chunk's message time range (its header says)
+    end_ns: int | None = None
+    messages: int | None = None  # how many messages it held (its message indexes say)
+
+    def describe(self) -> str:
+        where = f"{self.file} at byte {self.offset} ({self.length} bytes)"
+        times = "" if self.start_ns is None else \
+            f", log time {self.start_ns / 1e9:.9f}-{self.end_ns / 1e9:.9f} s"
+        held = "" if self.messages is None else f", {self.messages} messages left out"
+        return f"{self.what}: {where}{times}{held}"
+
+
+@dataclass
+class McapContents:
+    path: Path
+    size: int
+    schemas: dict = field(default_factory=dict)  # id -> Schema
+    channels: dict = field(default_factory=dict)  # id -> Channel
+    # (channel_id, log_time, data, publish_time, sequence), in file order
+    messages: list = field(default_factory=list)
+    metadata: list = field(default_factory=list)  # Metadata records
+    statistics: Statistics | None = None
+    damage: list = field(default_factory=list)  # Damage
+    truncated: str = ""  # why the file ends early, or ''
+    footer: bool = False
+    chunks: int = 0
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
+
+    @property
+    def complete(self) -> bool:
+        return self.footer and not self.truncated and not self.damage
+
+    def state(self) -> str:
+        if self.damage:
+            return "DAMAGED"
+        return "TRUNCATED" if self.truncated or not self.footer else "complete"
+
+
+def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    if compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+    if compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.decompress(data)
+    if compression == "":
+        return data
+    raise ValueError(f"chunk compression '{compression}' is not supported")
+
+
+def _parse(opcode: int, body: bytes):
+    stream = ReadDataStream(BytesIO(body))
+    cls = {OP_SCHEMA: Schema, OP_CHANNEL: Channel, OP_METADATA: Metadata,
+           OP_STATISTICS: Statistics, OP_DATA_END: DataEnd, OP_FOOTER: Footer,
+           OP_INDEX: MessageIndex}.get(opcode)
+    return cls.read(stream) if cls is not None else None
+
+
+def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> None:
+    """The records of a chunk's uncompressed bytes; raises ValueError if they do not parse.
+    Messages are collected first and kept only when the whole chunk parsed."""
+    pos, end, messages = 0, len(data), []
+    while pos < end:
+        if pos + 9 > end:
+            raise ValueError("a record header runs past the end of its chunk")
+        opcode, length = _RECORD.unpack_from(data, pos)
+        pos += 9
+        if pos + length > end:
+            raise ValueError("a record runs past the end of its chunk")
+        if opcode == OP_MESSAGE:
+            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, pos)
+            messages.append((channel_id, log_time, data[pos + 22:pos + length], publish_time,
+                             sequence))
+        elif opcode == OP_SCHEMA:
+            record = _parse(opcode, data[pos:pos + length])
+            schemas.setdefault(record.id, record)
+        elif opcode == OP_CHANNEL:
+            record = _parse(opcode, data[pos:pos + length])
+            channels.setdefault(record.id, record)
+        elif opcode not in _KNOWN:
+            raise ValueError(f"opcode {opcode:#x} inside a chunk")
+        pos += length
+    out.extend(messages)
+
+
+def _open_chunk(body: bytes) -> tuple[int, int, bytes, str]:
+    """(start, end, uncompressed records, problem) of a chunk record's body."""
+    start, end, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
+    (n,) = struct.unpack_from("<I", body, 28)
+    compression = body[32:32 + n].decode()
+    (data_len,) = struct.unpack_from("<Q", body, 32 + n)
+    data = body[40 + n:40 + n + data_len]
+    if len(data) != data_len:
+        return start, end, b"", "chunk data runs past its record"
+    try:
+        records = _decompress(compression, data, size)
+    except Exception:  # noqa: BLE001 (zstd and lz4 errors)
+        return start, end, b"", "chunk does not decompress"
+    if len(records) != size:
+        return start, end, b"", "chunk has the wrong uncompressed size"
+    if crc and zlib.crc32(records) != crc:
+        return start, end, b"", "chunk CRC mismatch"
+    return start, end, records, ""
+
+
+def _plausible_chunk(data: bytes, pos: int) -> bool:
+    """Whether a chunk that parses and checks starts at ``pos`` (used to resynchronise)."""
+    if data[pos] != OP_CHUNK or pos + 9 + 40 > len(data):
+        return False
+    (length,) = struct.unpack_from("<Q", data, pos + 1)
+    if pos + 9 + length > len(data) or length < 40:
+        return False
+    try:
+        _, _, records, problem = _open_chunk(data[pos + 9:pos + 9 + length])
+        if problem:
+            return False
+        _chunk_records(records, [], {}, {})
+    except Exception:  # noqa: BLE001
+        return False
+    return True
+
+
+def read_mcap(path) -> McapContents:
+    """Every record of the file at ``path``, checked (see the module's doc)."""
+    path = Path(path)
+    data = path.read_bytes()
+    if not data:
+        raise McapError(f"{path}: an empty file")
+    if not data.startswith(MCAP_MAGIC):
+        raise McapError(f"{path}: not an MCAP file (bad magic bytes)")
+    out = McapContents(path, len(data))
+    pos, end = len(MCAP_MAGIC), len(data)
+    data_end_at = None
+    indexed = None  # (the damaged chunk, where its message indexes continue)
+    while pos < end:
+        if out.footer and data[pos:] == MCAP_MAGIC:
+            break
+        if pos + 9 > end:
+            out.truncated = "the file ends inside a record header"
+            break
+        opcode, length = _RECORD.unpack_from(data, pos)
+        problem = None
+        if opcode not in _KNOWN:
+            problem = f"opcode {opcode:#x} is no MCAP record"
+        elif pos + 9 + length > end:
+            if _next_chunk(data, pos + 1) is None:  # a record cut by the end of the file
+                out.truncated = "the file ends inside a record"
+                break
+            problem = "a record length runs past the end of the file"
+        else:
+            body = data[pos:pos + 9 + length]
+            try:
+                if opcode == OP_INDEX and indexed is not None and indexed[1] == pos:
+                    indexed[0].messages = (indexed[0].messages or 0) + \
+                        len(_parse(opcode, body[9:]).records)
+                    indexed = (indexed[0], pos + 9 + length)
+                else:
+                    damage = _take(out, opcode, body[9:], pos, 9 + length)
+                    indexed = None if damage is None else (damage, pos + 9 + length)
+                    if opcode == OP_DATA_END:
+                        data_end_at = pos
+            except Exception as err:  # noqa: BLE001 (a record that does not parse)
+                problem = f"a record that does not parse ({type(err).__name__})"
+        if problem is None:
+            pos += 9 + length
+            continue
+        indexed = None
+        resume = _next_chunk(data, pos + 1)
+        if resume is None:
+            summary = _summary_start(data)
+            resume = summary if summary is not None and summary > pos else None
+        out.damage.append(Damage(out.path.name, pos, (resume or end) - pos,
+                                 f"unreadable bytes ({problem})"))
+        if resume is None:
+            break
+        pos = resume
+    _check_sections(out, data, data_end_at)
+    return out
+
+
+def _next_chunk(data: bytes, pos: int) -> int | None:
+    """The offset of the next chunk at or after ``pos`` that parses and checks, or None."""
+    while True:
+        pos = data.find(bytes([OP_CHUNK]), pos)
+        if pos < 0:
+            return None
+        if _plausible_chunk(data, pos):
+            return pos
+        pos += 1
+
+
+def _summary_start(data: bytes) -> int | None:
+    """Where the summary section starts, from an intact footer at the end of the file."""
+    if len(data) < _FOOTER_SIZE or not data.endswith(MCAP_MAGIC):
+        return None
+    at = len(data) - _FOOTER_SIZE
+    opcode, length = _RECORD.unpack_from(data, at)
+    if opcode != OP_FOOTER or length != 20:
+        return None
+    (start,) = struct.unpack_from("<Q", data, at + 9)
+    return start if 0 < start < at else at
+
+
+def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int) -> Damage | None:
+    """Take one top-level record; returns the Damage of a damaged chunk, else None."""
+    if opcode == OP_CHUNK:
+        out.chunks += 1
+        start, stop, records, problem = _open_chunk(body)
+        if not problem:
+            try:
+                _chunk_records(records, out.messages, out.schemas, out.channels)
+            except ValueError as err:
+                problem = f"chunk records do not parse ({err})"
+        if problem:
+            damage = Damage(out.path.name, pos, size, problem, start, stop, None)
+            out.damage.append(damage)
+            return damage
+        return None
+    if opcode == OP_MESSAGE:
+        channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(body, 0)
+        out.messages.append((channel_id, log_time, body[22:], publish_time, sequence))
+        return None
+    record = _parse(opcode, body)
+    if isinstance(record, Schema):
+        out.schemas.setdefault(record.id, record)
+    elif isinstance(record, Channel):
+        out.channels.setdefault(record.id, record)
+    elif isinstance(record, Metadata):
+        out.metadata.append(record)
+    elif isinstance(record, Statistics):
+        out.statistics = record
+    elif isinstance(record, Footer):
+        out.footer = True
+    return None
+
+
+def _check_sections(out: McapContents, data: bytes, data_end_at: int | None) -> None:
+    """The data section's CRC (DataEnd), the summary's (footer) and the statistics' counts."""
+    if data_end_at is not None and not out.damage:
+        (crc,) = struct.unpack_from("<I", data, data_end_at + 9)
+        if crc and zlib.crc32(data[:data_end_at]) != crc:
+            out.damage.append(Damage(out.path.name, 0, data_end_at, "data section CRC "
+                                     "mismatch (a record outside the chunks is damaged)"))
+    if out.footer and data.endswith(MCAP_MAGIC) and len(data) >= _FOOTER_SIZE:
+        at = len(data) - _FOOTER_SIZE
+        start, offsets, crc = struct.unpack_from("<QQI", data, at + 9)
+        if crc and 0 < start <= at and zlib.crc32(data[start:at + 9 + 16]) != crc:
+            out.damage.append(Damage(out.path.name, start, at - start, "summary CRC mismatch"))
+    stats = out.statistics
+    if stats is not None and not out.damage and stats.message_count != len(out.messages):
+        out.damage.append(Damage(out.path.name, 0, 0, f"the file's statistics count "
+                                 f"{stats.message_count} messages, {len(out.messages)} are "
+                                 "readable"))
