@@ -115,8 +115,33 @@ def main() -> None:
         t0 = time.perf_counter()
         analyse([folder], Path(tmp) / "out2", make_figures=True, log=lambda m: None)
         full = time.perf_counter() - t0
-    print(f"analysis of a 20 s run (140,000 messages): metrics {tables:.2f} s (target <= 2 s: "
-          f"ratio {2 / tables:.2f}); with the four figures {full:.2f} s")
+        read, crcs = check_cost(next(folder.glob("*.mcap")))
+    print(f"analysis of a 20 s run (140,000 messages): metrics {tables:.2f} s (target <= 1 s: "
+          f"ratio {1 / tables:.2f}); with the four figures {full:.2f} s")
+    print(f"integrity checks of that bag: the CRC32s (every chunk's records, the data section, "
+          f"the summary) take {1e3 * crcs:.1f} ms of the {1e3 * read:.1f} ms its file takes to "
+          f"read and check ({100 * crcs / read:.1f} %)")
+
+
+def check_cost(path: Path, repeat: int = 5) -> tuple[float, float]:
+    """(seconds to read and check ``path``, seconds of CRC32 over the bytes the checks cover),
+    best of ``repeat``."""
+    import zlib
+
+    from pkg_mcap.mcap_file import read_mcap
+    from pkg_mcap.reader import _chunk_bytes
+
+    data, chunks = path.read_bytes(), _chunk_bytes(path)
+    read = min(_timed(lambda: read_mcap(path)) for _ in range(repeat))
+    crcs = min(_timed(lambda: [zlib.crc32(c) for c in chunks] + [zlib.crc32(data)])
+               for _ in range(repeat))
+    return read, crcs
+
+
+def _timed(work) -> float:
+    t0 = time.perf_counter()
+    work()
+    return time.perf_counter() - t0
 
 
 if __name__ == "__main__":

@@ -2,8 +2,10 @@
 
     python -m pkg_analysis.analyze BAG [BAG ...] [--out DIR] [--no-figures]
 
-Each BAG is a rosbag2 folder or an .mcap file. A truncated bag is analysed as far as it goes,
-and said to be truncated. A missing or non-MCAP file is an error (exit 2).
+Each BAG is a rosbag2 folder (every file it lists) or an .mcap file. A truncated bag is
+analysed as far as it goes, and said to be truncated. A damaged bag (a chunk whose CRC does not
+match, ...) is refused unless --skip-damaged, which analyses the rest and says what was left
+out. A missing or non-MCAP file is an error (exit 2).
 """
 
 from __future__ import annotations
@@ -19,13 +21,24 @@ from . import figures, metrics, report
 from .run_data import run_data
 
 
-def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metrics.SETTLE):
+def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metrics.SETTLE,
+                skip_damaged: bool = False):
     """One bag: (name, run data, metrics summary, its figures, warnings, seconds taken).
     Independent of every other bag, so it can run in another process while the next run of
     a study is still going (``pkg_bringup.study``)."""
     started = time.monotonic()
     warnings = []
     bag = read_bag(path)
+    warnings += [f"warning: {w}" for w in bag.warnings]
+    if bag.damaged and not skip_damaged:
+        raise BagError(f"{path} is DAMAGED ({len(bag.damage)} damaged part(s); the first: "
+                       f"{bag.damage[0].describe()}); its metrics would miss those messages: "
+                       "--skip-damaged analyses the rest")
+    if bag.damaged:
+        left_out = sum(d.messages or 0 for d in bag.damage)
+        warnings.append(f"warning: {path} is DAMAGED; analysing without its {len(bag.damage)} "
+                        f"damaged part(s) ({left_out} messages left out): "
+                        + "; ".join(d.describe() for d in bag.damage))
     if bag.truncated:
         warnings.append(f"warning: {path} is truncated ({bag.problem}); analysing the "
                         f"{sum(bag.counts().values())} messages before the cut")
@@ -42,7 +55,8 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
 
 
 def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",
-            extra: str = "", log=print, settle: float = metrics.SETTLE, analysed=None):
+            extra: str = "", log=print, settle: float = metrics.SETTLE, analysed=None,
+            skip_damaged: bool = False):
     """Metrics, figures and report.md for ``bags``. ``analysed`` maps a bag to its
     :func:`analyse_run` result when that was computed already (or to a future of it)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -50,7 +64,7 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
     for path in bags:
         done = (analysed or {}).get(path)
         if done is None:
-            done = analyse_run(path, out, make_figures, settle)
+            done = analyse_run(path, out, make_figures, settle, skip_damaged)
         elif hasattr(done, "result"):
             done = done.result()
         name, run, summary, run_figs, warnings, seconds = done
@@ -75,6 +89,8 @@ def main(argv=None) -> int:
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--settle", type=float, default=metrics.SETTLE,
                         help="start of the settled window [s] (default 5)")
+    parser.add_argument("--skip-damaged", action="store_true",
+                        help="analyse a damaged bag without its damaged chunks (else refused)")
     args = parser.parse_args(argv)
     try:
         if args.out.exists() and not args.out.is_dir():
@@ -86,7 +102,7 @@ def main(argv=None) -> int:
                 from None
         summaries, path, _ = analyse(args.bags, args.out, not args.no_figures,
                                      log=lambda m: print(m, file=sys.stderr),
-                                     settle=args.settle)
+                                     settle=args.settle, skip_damaged=args.skip_damaged)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -1,24 +1,30 @@
-"""The bag tools a ROS user reaches for, on the lab's rosbag2 MCAP bags. No rclpy.
+"""The bag tools a ROS user reaches for, on rosbag2 MCAP bags (split or not). No rclpy.
 
     python -m pkg_mcap.bag_tools info BAG
     python -m pkg_mcap.bag_tools reindex BAG
-    python -m pkg_mcap.bag_tools export BAG --csv DIR [--topics T ...]
+    python -m pkg_mcap.bag_tools export BAG --csv DIR [--topics T ...] [--skip-damaged]
 
-``info`` is ``ros2 bag info``: files, size, duration, start and end (log time and header
-stamps), per topic its type, count, QoS and rate, and whether the bag is complete or truncated
-(a recorder killed before it closed), with the readable messages counted.
+A bag is every file its ``metadata.yaml`` lists (:mod:`pkg_mcap.bag_files`), each read whole
+and checked (:mod:`pkg_mcap.mcap_file`: chunk, data-section and summary CRCs, counts).
 
-``reindex`` is ``ros2 bag reindex``: a killed recording has no summary and no indexes, which
-readers such as PlotJuggler's need. The complete part is written back as a valid bag under the
-original name (summary, statistics, chunk and message indexes, metadata.yaml with the real
-counts), messages byte-identical; the killed file is kept as ``<name>.mcap.truncated``.
+``info`` is ``ros2 bag info``: files (one line each), total size, duration, start and end (log
+time and header stamps), per topic its type, count, QoS (by name) and rate, and the bag's
+state: ``complete``, ``TRUNCATED`` (a recorder killed before it closed, the readable messages
+counted) or ``DAMAGED`` (each damaged part by file, offset and time range, with the messages
+it held). Counts that differ from ``metadata.yaml`` are a warning naming the difference.
+
+``reindex`` is ``ros2 bag reindex``: each truncated or damaged file is written back as a valid
+file under its own name with every readable message (those after a damaged chunk too),
+byte-identical, and the original kept as ``<name>.mcap.truncated`` or ``.damaged``;
+``metadata.yaml`` is rebuilt from what is readable when it is missing or wrong.
 
 ``export`` writes one CSV per topic: ``t`` in seconds (the header stamp, exact to the
 nanosecond; the log time where there is none), then a column per name and field
 (``pendulum_1.position``; for /controller/internals one per value name). Floats are written
-with ``repr`` so that they read back bit for bit.
+with ``repr`` so that they read back bit for bit. A damaged bag is refused unless
+``--skip-damaged``, which says what it left out.
 
-A missing, empty or non-MCAP path exits 2 with one line.
+A missing, empty or non-MCAP path, or a listed file that is missing, exits 2 with one line.
 """
 
 from __future__ import annotations
@@ -31,12 +37,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
-from mcap.records import Channel, Footer, Metadata, Schema
+from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 
-from .bag_writer import ROS_DISTRO, metadata_document
+from .bag_files import BagContents, read_files
+from .bag_writer import metadata_document
 from .cdr import CdrError, decode_joint_state, stamp_ns
-from .reader import JOINT_STATE, MCAP_MAGIC, BagError, records, resolve
+from .reader import JOINT_STATE, BagError
 
 INTERNALS = "/controller/internals"
 
@@ -51,69 +58,59 @@ class _Topic:
     first_publish: int | None = None  # publish time: the header stamp, as recorded
     last_publish: int | None = None
 
+    def add(self, log_time: int, publish: int) -> None:
+        self.count += 1
+        if self.first_log is None or log_time < self.first_log:
+            self.first_log = log_time
+        if self.last_log is None or log_time > self.last_log:
+            self.last_log = log_time
+        if self.first_publish is None or publish < self.first_publish:
+            self.first_publish = publish
+        if self.last_publish is None or publish > self.last_publish:
+            self.last_publish = publish
+
 
 @dataclass
 class Scan:
-    """Everything a bag's complete part holds, read record by record."""
+    """Everything a bag's readable part holds, by topic name, over all its files."""
 
-    file: Path
-    folder_meta: dict
-    schemas: dict = field(default_factory=dict)
-    topics: dict = field(default_factory=dict)  # channel id -> _Topic
-    messages: list = field(default_factory=list)  # (channel_id, log, data, publish, seq)
-    metadata: list = field(default_factory=list)
-    complete: bool = False
-    problem: str = ""
+    bag: BagContents
+    topics: dict = field(default_factory=dict)  # topic name -> _Topic
+    per_file: list = field(default_factory=list)  # (McapContents, {topic: _Topic})
 
     @property
     def count(self) -> int:
         return sum(t.count for t in self.topics.values())
 
 
-def scan(path, keep_messages: bool = False) -> Scan:
-    """Read a bag up to its last complete record; raises BagError for a path that is not one."""
-    mcap_file, meta = resolve(path)
-    if mcap_file.stat().st_size == 0:
-        raise BagError(f"{mcap_file}: an empty file")
-    out = Scan(mcap_file, meta)
-    with open(mcap_file, "rb") as stream:
-        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
-        stream.seek(0)
-        try:
-            for record in records(stream):
-                if type(record) is tuple:
-                    topic = out.topics.get(record[0])
-                    if topic is None:
-                        continue
-                    topic.count += 1
-                    log_time = record[1]
-                    if topic.first_log is None or log_time < topic.first_log:
-                        topic.first_log = log_time
-                    if topic.last_log is None or log_time > topic.last_log:
-                        topic.last_log = log_time
-                    publish = record[3]
-                    if topic.first_publish is None or publish < topic.first_publish:
-                        topic.first_publish = publish
-                    if topic.last_publish is None or publish > topic.last_publish:
-                        topic.last_publish = publish
-                    if keep_messages:
-                        out.messages.append(record)
-                elif isinstance(record, Schema):
-                    out.schemas.setdefault(record.id, record)
-                elif isinstance(record, Channel) and record.id not in out.topics:
-                    out.topics[record.id] = _Topic(record, out.schemas.get(record.schema_id))
-                elif isinstance(record, Metadata):
-                    out.metadata.append(record)
-                elif isinstance(record, Footer):
-                    out.complete = True
-        except Exception as err:  # noqa: BLE001 (every way a cut file ends: see reader)
-            out.problem = f"{type(err).__name__}: {err}"
-    if not out.complete and not out.problem:
-        out.problem = "the file ends before its footer"
-    if not out.topics and not out.complete:
-        raise BagError(f"{mcap_file}: no readable MCAP records ({out.problem})")
+def scan(path) -> Scan:
+    """Read a bag's every file; raises BagError for a path that is not a bag."""
+    out = Scan(read_files(path))
+    for contents in out.bag.files:
+        mine = {}
+        for channel in contents.channels.values():
+            schema = contents.schemas.get(channel.schema_id)
+            for table in (out.topics, mine):
+                table.setdefault(channel.topic, _Topic(channel, schema))
+        for message in contents.messages:
+            channel = contents.channels.get(message[0])
+            if channel is not None:
+                out.topics[channel.topic].add(message[1], message[3])
+                mine[channel.topic].add(message[1], message[3])
+        out.per_file.append((contents, mine))
     return out
+
+
+# rmw's enum values, which older rosbag2 versions wrote instead of names
+_QOS_NAMES = {"reliability": {0: "system_default", 1: "reliable", 2: "best_effort",
+                              3: "unknown"},
+              "durability": {0: "system_default", 1: "transient_local", 2: "volatile",
+                             3: "unknown"},
+              "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}}
+
+
+def _qos_name(policy: str, value) -> str:
+    return _QOS_NAMES[policy].get(value, str(value)) if isinstance(value, int) else str(value)
 
 
 def _qos_text(channel: Channel) -> str:
@@ -121,9 +118,13 @@ def _qos_text(channel: Channel) -> str:
         profiles = yaml.safe_load(channel.metadata.get("offered_qos_profiles", "")) or []
     except yaml.YAMLError:
         return "?"
+    if not isinstance(profiles, list):
+        return "?"
     # discovery does not carry the history depth: rosbag2 records 0 then, so do we
-    return "; ".join(f"{p.get('reliability')}, {p.get('durability')}, {p.get('history')}"
-                     + (f" {p.get('depth')}" if p.get("depth") else "") for p in profiles) or "?"
+    return "; ".join(", ".join(_qos_name(k, p.get(k)) for k in ("reliability", "durability"))
+                     + f", {_qos_name('history', p.get('history'))}"
+                     + (f" {p.get('depth')}" if p.get("depth") else "")
+                     for p in profiles if isinstance(p, dict)) or "?"
 
 
 def _has_header(schema: Schema | None) -> bool:
@@ -149,72 +150,119 @@ def _size(n: int) -> str:
     return f"{n} B"
 
 
+def _range(topics) -> tuple:
+    logs = [t for topic in topics for t in (topic.first_log, topic.last_log) if t is not None]
+    return (min(logs), max(logs)) if logs else (None, None)
+
+
 def info(path) -> str:
-    s = scan(path)  # counts and time ranges only: no message is kept
-    logs = [t for topic in s.topics.values() for t in (topic.first_log, topic.last_log)
-            if t is not None]
-    start, end = (min(logs), max(logs)) if logs else (None, None)
+    s = scan(path)  # counts and time ranges only
+    start, end = _range(s.topics.values())
     published = [t for topic in s.topics.values() if _has_header(topic.schema)
                  for t in (topic.first_publish, topic.last_publish) if t is not None]
-    lines = [f"Files:             {s.file.name}",
-             f"Bag size:          {_size(s.file.stat().st_size)}",
+    bag, state = s.bag, s.bag.state()
+    if state == "complete":
+        state_text = "complete"
+    elif state == "TRUNCATED":
+        state_text = (f"TRUNCATED ({bag.truncated}): {s.count} readable messages; "
+                      "scripts/bag.sh reindex makes it a valid bag")
+    else:
+        left_out = [d.messages for d in bag.damage]
+        known = sum(n for n in left_out if n)
+        state_text = (f"DAMAGED: {len(bag.damage)} damaged part(s), {known} messages known "
+                      f"lost{' and more' if None in left_out else ''}; {s.count} readable "
+                      "(scripts/bag.sh reindex keeps every readable one)")
+    files = [f"{c.path.name} ({_size(c.size)}, {sum(t.count for t in mine.values())} "
+             f"messages, {c.state()})" for c, mine in s.per_file]
+    lines = [f"Files:             {files[0]}", *(f"                   {f}" for f in files[1:]),
+             f"Bag size:          {_size(sum(c.size for c in bag.files))}",
              "Storage id:        mcap",
-             f"Duration:          {_time(end - start if logs else None)}",
+             f"Duration:          {_time(end - start if start is not None else None)}",
              f"Start (log time):  {_time(start)}",
              f"End (log time):    {_time(end)}",
              f"Start (stamps):    {_time(min(published) if published else None)}",
              f"End (stamps):      {_time(max(published) if published else None)}",
              f"Messages:          {s.count}",
-             "State:             " + ("complete" if s.complete else
-                                      f"TRUNCATED ({s.problem}): {s.count} readable messages; "
-                                      "scripts/bag.sh reindex makes it a valid bag"),
-             "Topic information (rate from the messages' stamps):"]
-    for topic in sorted(s.topics.values(), key=lambda t: t.channel.topic):
-        span = (topic.last_publish - topic.first_publish) / 1e9 if topic.count > 1 else 0.0
-        rate = f"{(topic.count - 1) / span:.1f} Hz" if span > 0 else "–"
-        kind = topic.schema.name if topic.schema else "?"
-        lines.append(f"  Topic: {topic.channel.topic} | Type: {kind} | Count: {topic.count} | "
-                     f"Rate: {rate} | QoS: {_qos_text(topic.channel)} | "
-                     f"Serialization Format: {topic.channel.message_encoding}")
+             f"State:             {state_text}"]
+    lines += [f"  damaged: {d.describe()}" for d in bag.damage]
+    lines += [f"Warning:           {w}" for w in bag.warnings]
+    services = {name: t for name, t in s.topics.items() if "/_service_event" in name}
+    lines.append("Topic information (rate from the messages' stamps):")
+    for topic in sorted((t for n, t in s.topics.items() if n not in services),
+                        key=lambda t: t.channel.topic):
+        lines.append(_topic_line("Topic", topic))
+    if services:
+        lines.append(f"Services:          {len(services)}")
+        for topic in sorted(services.values(), key=lambda t: t.channel.topic):
+            lines.append(_topic_line("Service", topic))
     return "\n".join(lines)
 
 
+def _topic_line(kind: str, topic: _Topic) -> str:
+    span = (topic.last_publish - topic.first_publish) / 1e9 if topic.count > 1 else 0.0
+    rate = f"{(topic.count - 1) / span:.1f} Hz" if span > 0 else "–"
+    name = topic.channel.topic.removesuffix("/_service_event") if kind == "Service" else \
+        topic.channel.topic
+    type_name = topic.schema.name if topic.schema else "?"
+    return (f"  {kind}: {name} | Type: {type_name} | Count: {topic.count} | Rate: {rate} | "
+            f"QoS: {_qos_text(topic.channel)} | Serialization Format: "
+            f"{topic.channel.message_encoding}")
+
+
 def reindex(path, log=print) -> bool:
-    """Rewrite a truncated bag in place; False (and nothing touched) when it is complete."""
-    s = scan(path, keep_messages=True)
-    if s.complete:
-        log(f"{s.file}: complete (summary and indexes present); left as it is")
-        return False
-    killed = s.file.with_name(s.file.name + ".truncated")
-    if killed.exists():
-        raise BagError(f"{killed} exists already; move it away first")
-    s.file.rename(killed)
+    """Rewrite each truncated or damaged file of a bag in place, with every readable message,
+    and metadata.yaml when it is missing or wrong; False when nothing needed it."""
+    s = scan(path)
+    folder = Path(path) if Path(path).is_dir() else None
+    changed = False
+    for contents, _ in s.per_file:
+        if contents.complete:
+            continue
+        _rewrite(contents, log)
+        changed = True
+    meta_file = folder / "metadata.yaml" if folder is not None else None
+    if meta_file is not None and (changed or not meta_file.is_file() or any(
+            "metadata.yaml" in w for w in s.bag.warnings)):
+        rebuilt = scan(path)
+        meta_file.write_text(yaml.safe_dump(_metadata(rebuilt), sort_keys=False))
+        log(f"{meta_file}: written from the files ({rebuilt.count} messages)")
+        changed = True
+    if not changed:
+        log(f"{path}: complete (every file with summary and indexes, metadata.yaml matches); "
+            "left as it is")
+    return changed
+
+
+def _rewrite(contents, log) -> None:
+    suffix = ".damaged" if contents.damage else ".truncated"
+    original = contents.path.with_name(contents.path.name + suffix)
+    if original.exists():
+        raise BagError(f"{original} exists already; move it away first")
+    contents.path.rename(original)
     try:
-        with open(s.file, "wb") as stream:
-            writer = Writer(stream, compression=CompressionType.ZSTD)
+        with open(contents.path, "wb") as stream:
+            writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
             writer.start(profile="ros2", library="pkg_mcap reindex")
             schema_ids = {sid: writer.register_schema(x.name, x.encoding, x.data)
-                          for sid, x in s.schemas.items()}
+                          for sid, x in contents.schemas.items()}
             channel_ids = {cid: writer.register_channel(
-                t.channel.topic, t.channel.message_encoding,
-                schema_ids.get(t.channel.schema_id, 0), dict(t.channel.metadata))
-                for cid, t in s.topics.items()}
-            for channel_id, log_time, data, publish, sequence in s.messages:
-                writer.add_message(channel_ids[channel_id], log_time, data, publish, sequence)
-            document = _metadata(s)
-            writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(
-                document, sort_keys=False), "ROS_DISTRO": ROS_DISTRO})
+                c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), dict(c.metadata))
+                for cid, c in contents.channels.items()}
+            kept = 0
+            for channel_id, log_time, data, publish, sequence in contents.messages:
+                if channel_id in channel_ids:
+                    writer.add_message(channel_ids[channel_id], log_time, data, publish,
+                                       sequence)
+                    kept += 1
             writer.finish()
     except Exception:
-        s.file.unlink(missing_ok=True)
-        killed.rename(s.file)  # nothing lost: the killed file is put back
+        contents.path.unlink(missing_ok=True)
+        original.rename(contents.path)  # nothing lost: the original is put back
         raise
-    folder = s.file.parent
-    if (folder / "metadata.yaml").exists() or s.folder_meta:
-        (folder / "metadata.yaml").write_text(yaml.safe_dump(document, sort_keys=False))
-    log(f"{s.file}: {s.count} messages on {len(s.topics)} topics written with summary and "
-        f"indexes; the killed file is kept as {killed.name}")
-    return True
+    lost = ", ".join(d.describe() for d in contents.damage)
+    log(f"{contents.path}: {kept} messages on {len(contents.channels)} topics written with "
+        f"summary and indexes; the original is kept as {original.name}"
+        + (f"; left out: {lost}" if lost else ""))
 
 
 def _metadata(s: Scan) -> dict:
@@ -226,28 +274,42 @@ def _metadata(s: Scan) -> dict:
             qos = []
         topics.append((t.channel.topic, t.schema.name if t.schema else "", qos,
                        t.channel.metadata.get("topic_type_hash", ""), t.count))
-    logs = [x for t in s.topics.values() for x in (t.first_log, t.last_log) if x is not None]
-    return metadata_document(s.file.name, topics, min(logs) if logs else 0,
-                             max(logs) if logs else None)
+    start, end = _range(s.topics.values())
+    files = []
+    for contents, mine in s.per_file:
+        first, last = _range(mine.values())
+        files.append((contents.path.name, first or 0, last,
+                      sum(t.count for t in mine.values())))
+    return metadata_document(files[0][0], topics, start or 0, end, files)
 
 
 def _csv_name(topic: str) -> str:
     return topic.strip("/").replace("/", "_") + ".csv"
 
 
-def export_csv(path, folder: Path, topics=None, log=print) -> list[Path]:
-    s = scan(path, keep_messages=True)
+def export_csv(path, folder: Path, topics=None, log=print,
+               skip_damaged: bool = False) -> list[Path]:
+    bag = read_files(path)
+    for warning in bag.warnings:
+        log(f"warning: {warning}")
+    if bag.damage and not skip_damaged:
+        raise BagError(f"{path} is DAMAGED ({bag.damage[0].describe()}"
+                       f"{'; and more' if len(bag.damage) > 1 else ''}): --skip-damaged "
+                       "exports the readable messages")
+    for damage in bag.damage:
+        log(f"left out: {damage.describe()}")
     wanted = set(topics) if topics else None
     folder.mkdir(parents=True, exist_ok=True)
-    by_channel = defaultdict(list)
-    for message in s.messages:
-        by_channel[message[0]].append(message)
+    by_topic, kinds = defaultdict(list), {}
+    for topic, kind, _, message in bag.messages(topics):
+        by_topic[topic].append(message)
+        kinds[topic] = kind
     written = []
-    for channel_id, topic in s.topics.items():
-        name, kind = topic.channel.topic, topic.schema.name if topic.schema else ""
+    for name in sorted(by_topic):
+        kind = kinds[name]
         if wanted is not None and name not in wanted:
             continue
-        rows = by_channel.get(channel_id, [])
+        rows = by_topic[name]
         if kind == JOINT_STATE:
             header, table = _joint_state_rows(name, rows)
         elif kind == "rosgraph_msgs/msg/Clock":
@@ -310,16 +372,22 @@ def main(argv=None) -> int:
     export.add_argument("bag")
     export.add_argument("--csv", type=Path, required=True, metavar="DIR")
     export.add_argument("--topics", nargs="+", default=None)
+    export.add_argument("--skip-damaged", action="store_true",
+                        help="export a damaged bag's readable messages (else refused)")
     args = parser.parse_args(argv)
     try:
         if args.command == "info":
-            print(info(args.bag))
+            text = info(args.bag)
+            print(text)
+            if "State:             DAMAGED" in text:
+                return 1  # a script must not take a damaged bag for a good one
         elif args.command == "reindex":
             reindex(args.bag, log=lambda m: print(m, file=sys.stderr))
         else:
             if args.csv.exists() and not args.csv.is_dir():
                 raise BagError(f"--csv {args.csv} exists and is not a folder")
-            export_csv(args.bag, args.csv, args.topics, log=lambda m: print(m, file=sys.stderr))
+            export_csv(args.bag, args.csv, args.topics, log=lambda m: print(m, file=sys.stderr),
+                       skip_damaged=args.skip_damaged)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

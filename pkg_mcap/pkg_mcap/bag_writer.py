@@ -38,11 +38,14 @@ def qos_dict(reliable: bool = True, transient_local: bool = False, depth: int = 
             "avoid_ros_namespace_conventions": False}
 
 
-def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None) -> dict:
-    """metadata.yaml (rosbag2 version 9) of one MCAP file; ``topics``: (name, type, offered
-    QoS profiles, type hash, message count) each."""
+def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None,
+                      files=None) -> dict:
+    """metadata.yaml (rosbag2 version 9) of a bag; ``topics``: (name, type, offered QoS
+    profiles, type hash, message count) each; ``files``: (name, start, end, count) of each of
+    its files, by default ``file_name`` alone with the whole bag."""
     duration = (end_ns - start_ns) if end_ns is not None else 0
     count = sum(t[4] for t in topics)
+    files = files or [(file_name, start_ns, end_ns, count)]
     entries = [{"topic_metadata": {"name": name, "type": kind, "serialization_format": "cdr",
                                    "offered_qos_profiles": qos,
                                    "type_description_hash": hash_text},
@@ -53,9 +56,10 @@ def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None)
         "starting_time": {"nanoseconds_since_epoch": start_ns},
         "message_count": count, "topics_with_message_count": entries,
         "compression_format": "", "compression_mode": "",
-        "relative_file_paths": [file_name],
-        "files": [{"path": file_name, "starting_time": {"nanoseconds_since_epoch": start_ns},
-                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "relative_file_paths": [f[0] for f in files],
+        "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": (end - start) if end is not None else 0},
+                   "message_count": n} for name, start, end, n in files],
         "custom_data": {}, "ros_distro": ROS_DISTRO}}
 
 
@@ -98,7 +102,8 @@ class BagWriter:
                  "none": CompressionType.NONE}
         if compression not in kinds:
             raise ValueError(f"compression '{compression}' is not one of {', '.join(kinds)}")
-        self.writer = Writer(stream, chunk_size=chunk_size, compression=kinds[compression])
+        self.writer = Writer(stream, chunk_size=chunk_size, compression=kinds[compression],
+                             enable_data_crcs=True)  # readers check the data section too
         self.writer.start(profile="ros2", library="pkg_mcap")
         self.writer.flush()  # the magic and header reach the file now, not with the first chunk
         self.topics: dict[str, _Topic] = {}

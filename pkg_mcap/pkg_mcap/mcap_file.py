@@ -26,7 +26,6 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.records import (
     Channel,
-    Chunk,
     DataEnd,
     Footer,
     MessageIndex,
@@ -118,10 +117,11 @@ def _parse(opcode: int, body: bytes):
     return cls.read(stream) if cls is not None else None
 
 
-def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> None:
+def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> set:
     """The records of a chunk's uncompressed bytes; raises ValueError if they do not parse.
-    Messages are collected first and kept only when the whole chunk parsed."""
-    pos, end, messages = 0, len(data), []
+    Messages are collected first and kept only when the whole chunk parsed. Returns, per
+    channel, the (log time, offset) of each message, which its message index must list."""
+    pos, end, messages, where = 0, len(data), [], {}
     while pos < end:
         if pos + 9 > end:
             raise ValueError("a record header runs past the end of its chunk")
@@ -133,6 +133,10 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> Non
             channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, pos)
             messages.append((channel_id, log_time, data[pos + 22:pos + length], publish_time,
                              sequence))
+            at = where.get(channel_id)
+            if at is None:
+                at = where[channel_id] = []
+            at.append((log_time, pos - 9))
         elif opcode == OP_SCHEMA:
             record = _parse(opcode, data[pos:pos + length])
             schemas.setdefault(record.id, record)
@@ -143,6 +147,16 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> Non
             raise ValueError(f"opcode {opcode:#x} inside a chunk")
         pos += length
     out.extend(messages)
+    return where
+
+
+def _message_index(body: bytes) -> tuple[int, list]:
+    """(channel id, [(log time, offset), ...]) of a MessageIndex record's body (mcap's
+    MessageIndex.read, field by field, took most of the read of a 20 s bag)."""
+    channel_id, size = struct.unpack_from("<HI", body, 0)
+    if 6 + size > len(body) or size % 16:
+        raise ValueError("a message index longer than its record")
+    return channel_id, list(struct.iter_unpack("<QQ", body[6:6 + size]))
 
 
 def _open_chunk(body: bytes) -> tuple[int, int, bytes, str]:
@@ -205,20 +219,26 @@ def read_mcap(path) -> McapContents:
         if opcode not in _KNOWN:
             problem = f"opcode {opcode:#x} is no MCAP record"
         elif pos + 9 + length > end:
-            if _next_chunk(data, pos + 1) is None:  # a record cut by the end of the file
-                out.truncated = "the file ends inside a record"
+            tail = _tail_footer(data)
+            if _next_chunk(data, pos + 1) is None and (tail is None or tail[0] <= pos):
+                out.truncated = "the file ends inside a record"  # cut by the end of the file
                 break
             problem = "a record length runs past the end of the file"
         else:
             body = data[pos:pos + 9 + length]
             try:
                 if opcode == OP_INDEX and indexed is not None and indexed[1] == pos:
-                    indexed[0].messages = (indexed[0].messages or 0) + \
-                        len(_parse(opcode, body[9:]).records)
-                    indexed = (indexed[0], pos + 9 + length)
+                    channel_id, entries = _message_index(body[9:])
+                    chunk = indexed[0]
+                    if isinstance(chunk, Damage):  # a damaged chunk: count what it held
+                        chunk.messages = (chunk.messages or 0) + len(entries)
+                    elif set(entries) != set(chunk.get(channel_id, ())):
+                        out.damage.append(Damage(out.path.name, pos, 9 + length, "message "
+                                                 "index does not match its chunk"))
+                    indexed = (chunk, pos + 9 + length)
                 else:
-                    damage = _take(out, opcode, body[9:], pos, 9 + length)
-                    indexed = None if damage is None else (damage, pos + 9 + length)
+                    taken = _take(out, opcode, body[9:], pos, 9 + length)
+                    indexed = None if taken is None else (taken, pos + 9 + length)
                     if opcode == OP_DATA_END:
                         data_end_at = pos
             except Exception as err:  # noqa: BLE001 (a record that does not parse)
@@ -228,9 +248,9 @@ def read_mcap(path) -> McapContents:
             continue
         indexed = None
         resume = _next_chunk(data, pos + 1)
-        if resume is None:
-            summary = _summary_start(data)
-            resume = summary if summary is not None and summary > pos else None
+        tail = _tail_footer(data)
+        if resume is None and tail is not None and tail[0] > pos:
+            resume = tail[0]  # the footer is intact: the damage ends before it
         out.damage.append(Damage(out.path.name, pos, (resume or end) - pos,
                                  f"unreadable bytes ({problem})"))
         if resume is None:
@@ -251,33 +271,33 @@ def _next_chunk(data: bytes, pos: int) -> int | None:
         pos += 1
 
 
-def _summary_start(data: bytes) -> int | None:
-    """Where the summary section starts, from an intact footer at the end of the file."""
-    if len(data) < _FOOTER_SIZE or not data.endswith(MCAP_MAGIC):
+def _tail_footer(data: bytes) -> tuple[int, int, int] | None:
+    """(where the footer starts, summary_start, summary_crc) when the file ends with a footer
+    record and the closing magic, else None."""
+    if len(data) < _FOOTER_SIZE + len(MCAP_MAGIC) or not data.endswith(MCAP_MAGIC):
         return None
     at = len(data) - _FOOTER_SIZE
     opcode, length = _RECORD.unpack_from(data, at)
     if opcode != OP_FOOTER or length != 20:
         return None
-    (start,) = struct.unpack_from("<Q", data, at + 9)
-    return start if 0 < start < at else at
+    start, _, crc = struct.unpack_from("<QQI", data, at + 9)
+    return at, start, crc
 
 
-def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int) -> Damage | None:
-    """Take one top-level record; returns the Damage of a damaged chunk, else None."""
+def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int):
+    """Take one top-level record. A chunk returns what its message indexes must match: its
+    Damage when damaged, else the set of its messages' (channel, log time, offset)."""
     if opcode == OP_CHUNK:
         out.chunks += 1
         start, stop, records, problem = _open_chunk(body)
         if not problem:
             try:
-                _chunk_records(records, out.messages, out.schemas, out.channels)
+                return _chunk_records(records, out.messages, out.schemas, out.channels)
             except ValueError as err:
                 problem = f"chunk records do not parse ({err})"
-        if problem:
-            damage = Damage(out.path.name, pos, size, problem, start, stop, None)
-            out.damage.append(damage)
-            return damage
-        return None
+        damage = Damage(out.path.name, pos, size, problem, start, stop, None)
+        out.damage.append(damage)
+        return damage
     if opcode == OP_MESSAGE:
         channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(body, 0)
         out.messages.append((channel_id, log_time, body[22:], publish_time, sequence))
@@ -303,10 +323,13 @@ def _check_sections(out: McapContents, data: bytes, data_end_at: int | None) -> 
         if crc and zlib.crc32(data[:data_end_at]) != crc:
             out.damage.append(Damage(out.path.name, 0, data_end_at, "data section CRC "
                                      "mismatch (a record outside the chunks is damaged)"))
-    if out.footer and data.endswith(MCAP_MAGIC) and len(data) >= _FOOTER_SIZE:
-        at = len(data) - _FOOTER_SIZE
-        start, offsets, crc = struct.unpack_from("<QQI", data, at + 9)
-        if crc and 0 < start <= at and zlib.crc32(data[start:at + 9 + 16]) != crc:
+    tail = _tail_footer(data)
+    if out.footer and tail is not None:
+        at, start, crc = tail
+        if not len(MCAP_MAGIC) <= start <= at:
+            out.damage.append(Damage(out.path.name, at, _FOOTER_SIZE, "footer damaged (its "
+                                     f"summary offset {start} lies outside the file)"))
+        elif crc and zlib.crc32(data[start:at + 9 + 16]) != crc:
             out.damage.append(Damage(out.path.name, start, at - start, "summary CRC mismatch"))
     stats = out.statistics
     if stats is not None and not out.damage and stats.message_count != len(out.messages):

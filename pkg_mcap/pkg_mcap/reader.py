@@ -1,35 +1,28 @@
-"""Read a bag (rosbag2 folder or .mcap file) into numpy arrays, by topic and joint name.
+"""Read a bag (rosbag2 folder, split over any number of files, or one .mcap file) into numpy
+arrays, by topic and joint name.
 
-Pure Python on the ``mcap`` stream reader, no rclpy. A truncated file (a recorder killed before
-it finished) is read up to its last complete record and reported as truncated.
+Pure Python, no rclpy. Every file is read whole and checked (:mod:`pkg_mcap.mcap_file`): a
+damaged chunk is reported (``Bag.damage``) and its messages left out, never read as data; a
+truncated file (a recorder killed before it finished) is read up to its last complete record
+and reported as truncated.
 """
 
 from __future__ import annotations
 
-import struct
 from dataclasses import dataclass, field
-from io import BytesIO
 from pathlib import Path
 
 import numpy as np
-import yaml
-import zstandard
-from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Chunk, Footer, Message, Schema
-from mcap.stream_reader import StreamReader
 from pkg_common.wire import JointStateWire
 
+from .bag_files import BagError, bag_files, read_files
 from .cdr import decode_joint_state, stamp_ns
+from .mcap_file import MCAP_MAGIC
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
+__all__ = ["BagError", "Bag", "TopicSeries", "read_bag", "read_raw", "bag_files", "MCAP_MAGIC"]
+
 JOINT_STATE = "sensor_msgs/msg/JointState"
 CLOCK = "rosgraph_msgs/msg/Clock"
-_RECORD = struct.Struct("<BQ")  # opcode, length
-_MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish time
-
-
-class BagError(Exception):
-    """A bag that cannot be read at all: missing, not MCAP, or empty."""
 
 
 @dataclass
@@ -67,6 +60,13 @@ class Bag:
     truncated: bool = False
     problem: str = ""  # what stopped the read early
     metadata: dict = field(default_factory=dict)
+    damage: list = field(default_factory=list)  # pkg_mcap.mcap_file.Damage, in file order
+    files: list = field(default_factory=list)  # the bag's files, in order
+    warnings: list = field(default_factory=list)  # e.g. no metadata.yaml, wrong counts
+
+    @property
+    def damaged(self) -> bool:
+        return bool(self.damage)
 
     def counts(self) -> dict:
         return {name: len(series) for name, series in self.topics.items()}
@@ -75,77 +75,6 @@ class Bag:
         if topic not in self.topics:
             raise KeyError(f"{self.path} has no topic {topic} (it has {sorted(self.topics)})")
         return self.topics[topic]
-
-
-def resolve(path) -> tuple[Path, dict]:
-    """(the .mcap file, metadata.yaml content or {}) of a bag folder or an .mcap file."""
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f"{path}: no such file or folder")
-    if path.is_file():
-        return path, {}
-    meta = {}
-    meta_file = path / "metadata.yaml"
-    if meta_file.is_file():
-        try:
-            meta = yaml.safe_load(meta_file.read_text()) or {}
-            files = meta["rosbag2_bagfile_information"]["relative_file_paths"]
-            candidates = [path / Path(f).name for f in files]
-        except (yaml.YAMLError, KeyError, TypeError):
-            candidates = []
-    else:
-        candidates = []
-    candidates = [c for c in candidates if c.is_file()] or sorted(path.glob("*.mcap"))
-    if not candidates:
-        raise BagError(f"{path}: a folder with no .mcap file")
-    return candidates[0], meta
-
-
-def _chunk_data(chunk: Chunk) -> bytes:
-    if chunk.compression == "zstd":
-        return zstandard.decompress(chunk.data, chunk.uncompressed_size)
-    if chunk.compression == "lz4":
-        import lz4.frame
-
-        return lz4.frame.decompress(chunk.data)
-    if chunk.compression == "":
-        return chunk.data
-    raise BagError(f"chunk compression '{chunk.compression}' is not supported")
-
-
-def _chunk_records(chunk: Chunk):
-    """The records of a chunk: Schema and Channel objects, and messages as (channel_id,
-    log_time, data, publish_time, sequence) tuples.
-
-    mcap's StreamReader parses each message field by field: 1.9 s of the 5.6 s that the
-    analysis of a 20 s run took (cProfile); this loop takes about 0.2 s for the same chunks."""
-    data = _chunk_data(chunk)
-    pos, end = 0, len(data)
-    while pos + 9 <= end:
-        opcode, length = _RECORD.unpack_from(data, pos)
-        pos += 9
-        if pos + length > end:
-            raise ValueError("a record runs past the end of its chunk")
-        if opcode == 0x05:
-            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, pos)
-            yield channel_id, log_time, data[pos + 22:pos + length], publish_time, sequence
-        elif opcode in (0x03, 0x04):
-            record_stream = ReadDataStream(BytesIO(data[pos:pos + length]))
-            yield (Schema.read(record_stream) if opcode == 0x03 else Channel.read(record_stream))
-        pos += length
-
-
-def records(stream):
-    """Every record of an MCAP stream, chunks opened; messages as (channel_id, log_time, data,
-    publish_time, sequence) tuples, other records as mcap's record objects."""
-    for record in StreamReader(stream, skip_magic=False, emit_chunks=True).records:
-        if isinstance(record, Chunk):
-            yield from _chunk_records(record)
-        elif isinstance(record, Message):
-            yield (record.channel_id, record.log_time, record.data, record.publish_time,
-                   record.sequence)
-        else:
-            yield record
 
 
 class _Collector:
@@ -230,41 +159,27 @@ def _joint_states_one_by_one(datas: list):
 
 
 def read_bag(path, topics=None) -> Bag:
-    """Load ``topics`` (default: all) of the bag at ``path``."""
-    mcap_file, meta = resolve(path)
-    with open(mcap_file, "rb") as stream:
-        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
-        stream.seek(0)
-        schemas, channels, collectors = {}, {}, {}
-        truncated, problem, footer = False, "", False
-        wanted = set(topics) if topics else None
-        try:
-            for record in records(stream):
-                if type(record) is tuple:
-                    collector = collectors.get(record[0])
-                    if collector is not None:
-                        collector.add(record[1], record[2])
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                    if (wanted is None or record.topic in wanted) and \
-                            record.id not in collectors:
-                        schema = schemas.get(record.schema_id)
-                        collectors[record.id] = _Collector(
-                            record.topic, schema.name if schema else "")
-                elif isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Footer):
-                    footer = True
-        except Exception as err:  # noqa: BLE001 (McapError, EOF, struct, CDR, and the zstd or
-            # lz4 errors of a chunk cut in the middle: all mean "the file ends here")
-            truncated, problem = True, f"{type(err).__name__}: {err}"
-        if not footer and not truncated:
-            truncated, problem = True, "the file ends before its footer"
-    if not channels and truncated:
-        raise BagError(f"{mcap_file}: no readable MCAP records ({problem})")
-    series = {c.topic: c.series() for c in collectors.values()}
-    return Bag(Path(path), series, truncated, problem, meta)
+    """Load ``topics`` (default: all) of the bag at ``path``, every file of it."""
+    contents = read_files(path)
+    collectors = {}
+    wanted = set(topics) if topics else None
+    for f in contents.files:  # a topic's messages over every file, in file order
+        by_channel = {}
+        for cid, channel in f.channels.items():
+            if wanted is None or channel.topic in wanted:
+                if channel.topic not in collectors:
+                    schema = f.schemas.get(channel.schema_id)
+                    collectors[channel.topic] = _Collector(channel.topic,
+                                                           schema.name if schema else "")
+                by_channel[cid] = collectors[channel.topic]
+        for message in f.messages:
+            collector = by_channel.get(message[0])
+            if collector is not None:
+                collector.add(message[1], message[2])
+    series = {topic: c.series() for topic, c in collectors.items()}
+    problem = contents.truncated or (contents.damage[0].describe() if contents.damage else "")
+    return Bag(Path(path), series, bool(contents.truncated), problem, contents.metadata,
+               contents.damage, [f.path for f in contents.files], contents.warnings)
 
 
 @dataclass(frozen=True)
@@ -277,30 +192,24 @@ class RawMessage:
 
 
 def read_raw(path, topics=None) -> tuple[list[RawMessage], bool]:
-    """Every message (of ``topics``) as recorded, sorted by log time; and whether truncated."""
-    mcap_file, _ = resolve(path)
-    wanted = set(topics) if topics else None
-    schemas, channels, out = {}, {}, []
-    truncated = False
-    with open(mcap_file, "rb") as stream:
-        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-            raise BagError(f"{mcap_file}: not an MCAP file (bad magic bytes)")
-        stream.seek(0)
-        try:
-            for record in records(stream):
-                if type(record) is tuple:
-                    if record[0] in channels:
-                        topic, type_name, transient = channels[record[0]]
-                        out.append(RawMessage(record[1], topic, type_name, record[2],
-                                              transient))
-                elif isinstance(record, Channel) and (wanted is None or record.topic in wanted):
-                    schema = schemas.get(record.schema_id)
-                    qos = record.metadata.get("offered_qos_profiles", "")
-                    channels[record.id] = (record.topic, schema.name if schema else "",
-                                           "transient_local" in qos)
-                elif isinstance(record, Schema):
-                    schemas[record.id] = record
-        except Exception:  # noqa: BLE001 (a truncated file: keep what was complete)
-            truncated = True
+    """Every message (of ``topics``) as recorded, from every file of the bag, sorted by log
+    time; and whether the bag is truncated or damaged (then only what was readable)."""
+    contents = read_files(path)
+    out = [RawMessage(m[1], topic, type_name, m[2],
+                      "transient_local" in channel.metadata.get("offered_qos_profiles", ""))
+           for topic, type_name, channel, m in contents.messages(topics)]
     out.sort(key=lambda m: m.log_time)
-    return out, truncated
+    return out, bool(contents.truncated or contents.damage)
+
+
+def _chunk_bytes(path) -> list[bytes]:
+    """Every chunk's uncompressed records (for the benchmark of the CRC checks)."""
+    from .mcap_file import OP_CHUNK, _open_chunk, read_mcap  # noqa: F401
+
+    data, out, pos = Path(path).read_bytes(), [], len(MCAP_MAGIC)
+    while pos + 9 <= len(data):
+        opcode, length = int(data[pos]), int.from_bytes(data[pos + 1:pos + 9], "little")
+        if opcode == OP_CHUNK:
+            out.append(_open_chunk(data[pos + 9:pos + 9 + length])[2])
+        pos += 9 + length
+    return out
