@@ -17,9 +17,11 @@ SCHED_BATCH (``batch_scheduling``, :func:`pkg_common.runner.batch_scheduling`): 
 the graph and should not slow the lockstep round trip down.
 
 log_time is the time of receipt: the middleware's receive timestamp (system time), or with
-``sim_clock:=true`` the newest simulated time the recorded messages themselves carry (the
-/clock stamps and header stamps it records), so that a lockstep run's bag is on simulated time
-without a second /clock subscription for a time source.
+``sim_clock:=true`` the message's own header stamp (for a message without one, the newest
+stamp recorded before it), so that a lockstep run's bag is on simulated time without a second
+/clock subscription for a time source. Stamping each drain's messages with the newest stamp
+seen gave a 5 s lockstep bag 146 distinct log times for 5,000 states, and its replay came in
+bursts that a depth-10 subscriber could not keep (957 of 5,000 received).
 """
 
 from __future__ import annotations
@@ -209,10 +211,10 @@ class RecorderNode(Node):
                 stamp = stamp_ns(data)
             except CdrError:
                 pass
-        if self._sim_clock:
+        if self._sim_clock:  # the message's own stamp: a replay then sends one per period
             if stamp is not None and stamp > self._sim_ns:
                 self._sim_ns = stamp
-            log_time = self._sim_ns
+            log_time = stamp if stamp is not None else self._sim_ns
         else:
             log_time = received_ns
         self.bag.write(topic, data, log_time, stamp if topic != CLOCK else None)

@@ -84,15 +84,31 @@ class ReplayNode(Node):
             self.get_logger().warn(f"{v['bag']} is truncated: replaying its complete part")
         if v["publish_clock"]:
             messages = [m for m in messages if m.topic != CLOCK]
+        classes, missing = {}, {}
+        for m in messages:
+            if m.type not in classes and m.type not in missing.values():
+                try:
+                    classes[m.type] = message_class(m.type)
+                except (ImportError, AttributeError, ValueError):
+                    missing[m.topic] = m.type
+            if m.type in missing.values():
+                missing.setdefault(m.topic, m.type)
+        if missing:
+            self.get_logger().warn("replay: not replayed, their message types are not "
+                                   "installed here: " + ", ".join(
+                                       f"{t} ({k})" for t, k in sorted(missing.items())))
+            messages = [m for m in messages if m.type in classes]
         if not messages:
             raise ParameterError("bag", v["bag"], f"no messages to replay (topics: "
-                                 f"{topics or 'all'})")
+                                 f"{topics or 'all'}" + (f"; types not installed: "
+                                 f"{', '.join(sorted(set(missing.values())))}" if missing
+                                 else "") + ")")
         self.player = TimedPlayer(messages, v["rate"], v["loop"], v["start_offset"])
         self.pubs = {}
         for m in self.player.messages:
             if m.topic not in self.pubs:
                 self.pubs[m.topic] = self.create_publisher(
-                    message_class(m.type), m.topic, graph_qos(transient_local=m.transient_local))
+                    classes[m.type], m.topic, graph_qos(transient_local=m.transient_local))
         self.clock_pub = self.create_publisher(Clock, CLOCK, 10) if v["publish_clock"] else None
         self.get_logger().info(f"replay: {len(self.player.messages)} messages on "
                                f"{len(self.pubs)} topics from {v['bag']} at rate {v['rate']}")

@@ -87,3 +87,29 @@ def test_start_offset_rate_and_clock(ros_context, recorded):
                    "the last /clock")
     assert [stamp_to_ns(m.header.stamp) for m in got] == bag.stamp[kept].tolist()
     assert 0 < kept.sum() < len(bag)
+
+
+def test_a_lockstep_bag_replays_one_message_per_period_into_a_depth_10_subscriber(
+        ros_context, tmp_path):
+    """With sim_clock each message's log time is its own stamp: at rate 1 a lockstep bag
+    plays one state per millisecond, and a subscriber of ROS's default depth (10) in another
+    process keeps every one. Stamped with the newest stamp of each drain, the same 5 s bag
+    played in bursts and such a subscriber received 957 of 5,000."""
+    folder = tmp_path / "run"
+    record_lockstep_run(ros_context, folder, law="slotine_li", duration=5.0,
+                        recorder_params={"sim_clock": True})
+    states = read_bag(folder)["/joint_states"]
+    assert states.log_time.tolist() == states.stamp.tolist() and len(states) == 5000
+    got = []
+    listener = Node("listener", context=ros_context)
+    listener.create_subscription(JointState, "/joint_states", got.append, 10)
+    with spinning(ros_context, listener):
+        replay = start_module("pkg_mcap.replay_node", "-p", f"bag:={folder}", "-p", "rate:=1.0",
+                              "-p", "topics:=[/joint_states]", "-p", "wait_for_subscribers:=1")
+        try:
+            assert replay.wait(timeout=60) == 0, replay.communicate()
+        finally:
+            if replay.poll() is None:
+                replay.kill()
+        wait_until(lambda: len(got) >= 5000, 5, f"every message (got {len(got)})")
+    assert [stamp_to_ns(m.header.stamp) for m in got] == states.stamp.tolist()
