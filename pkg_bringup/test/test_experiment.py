@@ -49,8 +49,8 @@ def test_end_to_end_run_leaves_bag_logs_and_metrics(two_runs):
     bag = read_bag(base / "run1")
     assert not bag.truncated
     for topic in ("/joint_states", "/joint_commands", "/plant/friction",
-                  "/controller/internals"):
-        assert len(bag[topic]) == 1000, (topic, bag.counts())
+                  "/controller/internals"):  # a state re-sent at the start is there twice
+        assert len(bag[topic].once()) == 1000, (topic, bag.counts())
     # one per step, sent a step early: t_0 ... t_1000 (the last for the step after the run)
     assert len(bag["/disturbance"]) == 1001, bag.counts()
     for node in ("plant", "controller", "disturbance", "recorder"):
@@ -60,7 +60,7 @@ def test_end_to_end_run_leaves_bag_logs_and_metrics(two_runs):
 def test_graph_equals_in_process_loop_and_itself_bit_for_bit(two_runs):
     base, procs = two_runs
     assert all(p.returncode == 0 for p in procs)
-    states = [read_bag(base / f"run{i}")["/joint_states"] for i in (1, 2)]
+    states = [read_bag(base / f"run{i}")["/joint_states"].once() for i in (1, 2)]
     assert np.array_equal(states[0].field("position"), states[1].field("position"))
     assert np.array_equal(states[0].field("velocity"), states[1].field("velocity"))
     disturbance = make_profile(DisturbanceConfig())

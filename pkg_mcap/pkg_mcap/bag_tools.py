@@ -309,7 +309,10 @@ def export_csv(path, folder: Path, topics=None, log=print,
         kind = kinds[name]
         if wanted is not None and name not in wanted:
             continue
-        rows = by_topic[name]
+        rows, resent = _first_copies(by_topic[name])
+        if resent:
+            log(f"{name}: {resent} re-sent message(s) dropped (the same stamp and bytes as an "
+                "earlier one: a state the plant sent again, or the answer to it)")
         if kind == JOINT_STATE:
             header, table = _joint_state_rows(name, rows)
         elif kind == "rosgraph_msgs/msg/Clock":
@@ -325,6 +328,18 @@ def export_csv(path, folder: Path, topics=None, log=print,
         written.append(target)
         log(f"{target}: {len(table)} rows")
     return written
+
+
+def _first_copies(rows: list) -> tuple[list, int]:
+    """``rows`` without the messages whose publish time (stamp) and bytes repeat an earlier
+    one's; and how many those were."""
+    seen, out = set(), []
+    for row in rows:
+        key = (row[3], row[2])
+        if key not in seen:
+            seen.add(key)
+            out.append(row)
+    return out, len(rows) - len(out)
 
 
 def _seconds(ns: int) -> str:

@@ -52,6 +52,23 @@ class TopicSeries:
     def __len__(self) -> int:
         return len(self.log_time)
 
+    def once(self) -> TopicSeries:
+        """Each stamp once, its first message: the plant re-sends a state that was not
+        answered in time (lockstep after resend_period; realtime until the first answer), and
+        the controller answers it again; the bag holds every copy, as they were sent."""
+        _, first = np.unique(self.stamp, return_index=True)
+        if len(first) == len(self.stamp):
+            return self
+        keep = np.sort(first)
+        return TopicSeries(self.topic, self.type, self.log_time[keep], self.stamp[keep],
+                           self.names, {k: v[keep] for k, v in self.arrays.items()},
+                           [self.raw[i] for i in keep] if self.raw else [])
+
+    @property
+    def resent(self) -> int:
+        """How many messages repeat the stamp of an earlier one."""
+        return len(self.stamp) - len(np.unique(self.stamp))
+
 
 @dataclass
 class Bag:

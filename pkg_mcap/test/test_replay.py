@@ -1,5 +1,9 @@
 """replay_node: timed replay delivers every message in order; lockstep regression."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_mcap.reader import read_bag
@@ -14,6 +18,8 @@ from rostest_util import (
     wait_until,
 )
 from sensor_msgs.msg import JointState
+
+LISTENER = Path(__file__).with_name("depth_listener.py")
 
 
 @pytest.fixture
@@ -92,24 +98,25 @@ def test_start_offset_rate_and_clock(ros_context, recorded):
 def test_a_lockstep_bag_replays_one_message_per_period_into_a_depth_10_subscriber(
         ros_context, tmp_path):
     """With sim_clock each message's log time is its own stamp: at rate 1 a lockstep bag
-    plays one state per millisecond, and a subscriber of ROS's default depth (10) in another
-    process keeps every one. Stamped with the newest stamp of each drain, the same 5 s bag
-    played in bursts and such a subscriber received 957 of 5,000."""
+    plays one state per millisecond, and a subscriber of ROS's default depth (10), in a
+    process of its own as a user's would be, keeps every one. Stamped with the newest stamp
+    of each drain, the same 5 s bag played in bursts and such a subscriber received 957 of
+    5,000 (1,997 in this test)."""
     folder = tmp_path / "run"
     record_lockstep_run(ros_context, folder, law="slotine_li", duration=5.0,
                         recorder_params={"sim_clock": True})
     states = read_bag(folder)["/joint_states"]
     assert states.log_time.tolist() == states.stamp.tolist() and len(states) == 5000
-    got = []
-    listener = Node("listener", context=ros_context)
-    listener.create_subscription(JointState, "/joint_states", got.append, 10)
-    with spinning(ros_context, listener):
-        replay = start_module("pkg_mcap.replay_node", "-p", f"bag:={folder}", "-p", "rate:=1.0",
-                              "-p", "topics:=[/joint_states]", "-p", "wait_for_subscribers:=1")
-        try:
-            assert replay.wait(timeout=60) == 0, replay.communicate()
-        finally:
-            if replay.poll() is None:
-                replay.kill()
-        wait_until(lambda: len(got) >= 5000, 5, f"every message (got {len(got)})")
-    assert [stamp_to_ns(m.header.stamp) for m in got] == states.stamp.tolist()
+    listener = subprocess.Popen([sys.executable, str(LISTENER), "5000"],
+                                stdout=subprocess.PIPE, text=True)
+    try:
+        assert listener.stdout.readline().strip() == "listening"
+        replay = run_module("pkg_mcap.replay_node", "-p", f"bag:={folder}", "-p", "rate:=1.0",
+                            "-p", "topics:=[/joint_states]", "-p", "wait_for_subscribers:=1")
+        assert replay.returncode == 0, replay.stderr
+        out, _ = listener.communicate(timeout=60)
+    finally:
+        if listener.poll() is None:
+            listener.kill()
+    got = [int(line) for line in out.split()]
+    assert got == states.stamp.tolist(), f"received {len(got)} of 5000"
