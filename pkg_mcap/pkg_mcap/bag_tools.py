@@ -40,6 +40,7 @@ import yaml
 from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
 
+from . import export
 from .bag_files import BagContents, read_files
 from .bag_writer import metadata_document
 from .cdr import CdrError, decode_joint_state, stamp_ns
@@ -288,7 +289,9 @@ def _csv_name(topic: str) -> str:
 
 
 def export_csv(path, folder: Path, topics=None, log=print,
-               skip_damaged: bool = False) -> list[Path]:
+               skip_damaged: bool = False, fmt: str = "csv") -> list[Path]:
+    """One table per topic in ``folder``: CSV (the lab's JointState form, any other type by
+    field path, :mod:`pkg_mcap.export`) or Parquet (by field path, every type)."""
     bag = read_files(path)
     for warning in bag.warnings:
         log(f"warning: {warning}")
@@ -313,21 +316,42 @@ def export_csv(path, folder: Path, topics=None, log=print,
         if resent:
             log(f"{name}: {resent} re-sent message(s) dropped (the same stamp and bytes as an "
                 "earlier one: a state the plant sent again, or the answer to it)")
-        if kind == JOINT_STATE:
+        target = folder / _csv_name(name)
+        if fmt == "parquet":
+            target = target.with_suffix(".parquet")
+            try:
+                header, table = export.table(bag, name, keep=_keep_set(rows))
+            except Exception as err:  # noqa: BLE001 (a schema the decoder cannot read)
+                log(f"skipped {name}: cannot decode {kind} from its schema ({err})")
+                continue
+            export.write_parquet(target, header, table)
+        elif kind == JOINT_STATE:
             header, table = _joint_state_rows(name, rows)
+            _write(target, header, table)
         elif kind == "rosgraph_msgs/msg/Clock":
             header, table = ["t", "clock"], [[_seconds(stamp_ns(m[2]))] * 2 for m in rows]
-        else:
-            log(f"skipped {name}: no CSV form for {kind}")
-            continue
-        target = folder / _csv_name(name)
-        with open(target, "w", newline="") as handle:
-            out = csv.writer(handle)
-            out.writerow(header)
-            out.writerows(table)
+            _write(target, header, table)
+        else:  # any other type, decoded from the schema in the bag
+            try:
+                header, table = export.table(bag, name, keep=_keep_set(rows))
+            except Exception as err:  # noqa: BLE001 (a schema the decoder cannot read)
+                log(f"skipped {name}: cannot decode {kind} from its schema ({err})")
+                continue
+            export.write_csv(target, header, table)
         written.append(target)
         log(f"{target}: {len(table)} rows")
     return written
+
+
+def _keep_set(rows: list) -> set:
+    return {(row[0], row[1], row[4]) for row in rows}
+
+
+def _write(target: Path, header: list, table: list) -> None:
+    with open(target, "w", newline="") as handle:
+        out = csv.writer(handle)
+        out.writerow(header)
+        out.writerows(table)
 
 
 def _first_copies(rows: list) -> tuple[list, int]:
@@ -383,11 +407,12 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("info", help="like ros2 bag info").add_argument("bag")
     sub.add_parser("reindex", help="like ros2 bag reindex").add_argument("bag")
-    export = sub.add_parser("export", help="one CSV per topic")
-    export.add_argument("bag")
-    export.add_argument("--csv", type=Path, required=True, metavar="DIR")
-    export.add_argument("--topics", nargs="+", default=None)
-    export.add_argument("--skip-damaged", action="store_true",
+    tables = sub.add_parser("export", help="one CSV (or Parquet) table per topic")
+    tables.add_argument("bag")
+    tables.add_argument("--csv", "--out", dest="csv", type=Path, required=True, metavar="DIR")
+    tables.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    tables.add_argument("--topics", nargs="+", default=None)
+    tables.add_argument("--skip-damaged", action="store_true",
                         help="export a damaged bag's readable messages (else refused)")
     args = parser.parse_args(argv)
     try:
@@ -402,7 +427,7 @@ def main(argv=None) -> int:
             if args.csv.exists() and not args.csv.is_dir():
                 raise BagError(f"--csv {args.csv} exists and is not a folder")
             export_csv(args.bag, args.csv, args.topics, log=lambda m: print(m, file=sys.stderr),
-                       skip_damaged=args.skip_damaged)
+                       skip_damaged=args.skip_damaged, fmt=args.format)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

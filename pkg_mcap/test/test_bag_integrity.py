@@ -243,3 +243,93 @@ def test_rosbag2s_own_bags_are_complete_with_their_metadata_counts(name):
     out = bag_tools("info", folder)
     assert out.returncode == 0 and f"Messages:          {meta['message_count']}" in out.stdout
     assert "QoS: reliable" in out.stdout  # rosbag2's enum numbers, printed by name
+
+
+def rosbags_typestore(schema_name: str, text: str):
+    """rosbags' typestore built from a ros2msg definition as the bag stores it (the type's
+    text, then each dependency after a line of 80 '=' and 'MSG: pkg/msg/Type')."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store, types = get_typestore(Stores.EMPTY), {}
+    name, lines = schema_name, []
+    for line in text.splitlines() + ["=" * 80]:
+        if line.strip() == "=" * 80:
+            types.update(get_types_from_msg("\n".join(lines), name))
+            name, lines = None, []
+        elif name is None and line.startswith("MSG: "):
+            name = line[5:].strip()
+            name = name if "/msg/" in name else name.replace("/", "/msg/")
+        else:
+            lines.append(line)
+    store.register(types)
+    return store
+
+
+def rosbags_flat(value, path="", out=None):
+    import numpy as np
+
+    out = {} if out is None else out
+    if hasattr(value, "__dataclass_fields__"):
+        for name in value.__dataclass_fields__:
+            # constants (upper case: ROS field names are lower case) and rosidl's placeholder
+            # of an empty message are not fields of the definition
+            if name != "__msgtype__" and not name.isupper() and \
+                    name != "structure_needs_at_least_one_member":
+                rosbags_flat(getattr(value, name), f"{path}.{name}" if path else name, out)
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        for i, item in enumerate(value):
+            rosbags_flat(item, f"{path}.{i}", out)
+    else:
+        out[path] = value.item() if hasattr(value, "item") else value
+    return out
+
+
+@pytest.mark.parametrize("name, topics", [("cdr_test", ["/test_topic", "/array_topic"]),
+                                          ("talker", ["/topic", "/rosout"])])
+def test_any_type_exports_from_its_own_schema_as_rosbags_decodes_it(tmp_path, name, topics):
+    """test_msgs is not installed: the values come from the schema in the bag, and each
+    exported cell equals what rosbags (another library) decodes from the same schema."""
+    import csv
+
+    folder = REALBAGS / name
+    out = bag_tools("export", folder, "--csv", tmp_path)
+    assert out.returncode == 0, out.stderr
+    with open(folder / next(p.name for p in folder.glob("*.mcap")), "rb") as stream:
+        reader = make_reader(stream)
+        schemas = {s.id: s for s in reader.get_summary().schemas.values()}
+        expected = {}
+        for schema, channel, message in reader.iter_messages(topics=topics):
+            store = rosbags_typestore(schema.name, schemas[schema.id].data.decode())
+            decoded = store.deserialize_cdr(message.data, schema.name)
+            expected.setdefault(channel.topic, []).append(rosbags_flat(decoded))
+            octets = {line.split()[1] for line in schemas[schema.id].data.decode().splitlines()
+                      if line.split()[:1] and line.split()[0].split("[")[0] == "byte"}
+    for topic in topics:
+        with open(tmp_path / (topic.strip("/").replace("/", "_") + ".csv")) as handle:
+            rows = list(csv.DictReader(handle))
+        assert len(rows) == len(expected[topic]) > 0
+        for row, values in zip(rows, expected[topic]):
+            for path, value in values.items():
+                cell = row[path]
+                if isinstance(value, bool):
+                    assert cell == str(value), (topic, path)
+                elif isinstance(value, (int, float)):
+                    field = [p for p in path.split(".") if not p.isdigit()][-1]
+                    if field in octets and value < 0:  # rosbags reads ROS 2's byte (an IDL
+                        value += 256  # octet, 0..255: the definition's default is 255) as int8
+                    assert float(cell) == float(value), (topic, path, cell, value)
+                else:
+                    assert cell == str(value), (topic, path)
+
+
+def test_parquet_tables_read_back_exactly(recorded, tmp_path):
+    import pyarrow.parquet as pq
+
+    out = bag_tools("export", recorded, "--out", tmp_path, "--format", "parquet")
+    assert out.returncode == 0, out.stderr
+    states = read_bag(recorded)["/joint_states"]
+    table = pq.read_table(tmp_path / "joint_states.parquet").to_pydict()
+    assert table["t_header_stamp_ns"] == states.stamp.tolist()
+    for k in range(3):
+        assert table[f"position.{k}"] == states.field("position")[:, k].tolist()
+    assert table["name.2"][0] == "cart"

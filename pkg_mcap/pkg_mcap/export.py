@@ -1,0 +1,145 @@
+"""Any message type as a table: decoded from the schema the bag carries (mcap-ros2-support's
+decoder), never from installed Python classes, and flattened by field path. No rclpy.
+
+Columns, per topic:
+- the time first: ``t_header_stamp`` (s, exact to the ns) where the type has a
+  ``header.stamp``, otherwise ``t_log_time``; the column's name says which;
+- every field by its path: ``header.frame_id``, ``nested.field``;
+- an array whose length is the same in every message of the topic and at most
+  ``EXPAND_MAX`` (fixed-size arrays, and small ones like a JointState's position) is one
+  column per element, ``position.0``; any other array is one column holding a JSON list.
+Floats are written with ``repr`` (CSV) or as float64 (Parquet), so that they read back exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+from mcap_ros2.decoder import DecoderFactory
+
+EXPAND_MAX = 32  # [elements] longer (or varying) arrays are one JSON column
+
+
+class _Array(list):
+    """An array field's values, marked as such while flattening."""
+
+
+def _flatten(value, path: str, out: dict) -> None:
+    slots = getattr(value, "__slots__", None)
+    if slots is not None:
+        for name in slots:
+            _flatten(getattr(value, name), f"{path}.{name}" if path else name, out)
+    elif isinstance(value, (list, tuple, bytes, bytearray)):
+        out[path] = _Array(value)
+    else:
+        out[path] = value
+
+
+def _plain(value):
+    """A decoded value as JSON-able data (messages as dicts)."""
+    slots = getattr(value, "__slots__", None)
+    if slots is not None:
+        return {name: _plain(getattr(value, name)) for name in slots}
+    if isinstance(value, (list, tuple, bytes, bytearray)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def decoded_rows(bag, topic: str, keep=None):
+    """(time column name, [(time ns, {path: value})]) of every message of ``topic`` (only
+    those whose (channel, log time, sequence) is in ``keep``, when given)."""
+    factory, rows = DecoderFactory(), []
+    for contents in bag.files:  # channel ids are per file
+        decoders = {}
+        for cid, channel in contents.channels.items():
+            if channel.topic == topic:
+                decoders[cid] = factory.decoder_for(channel.message_encoding,
+                                                    contents.schemas.get(channel.schema_id))
+        for message in contents.messages:
+            decoder = decoders.get(message[0])
+            if decoder is not None and (keep is None or
+                                        (message[0], message[1], message[4]) in keep):
+                flat: dict = {}
+                _flatten(decoder(message[2]), "", flat)
+                rows.append((message[1], flat))
+    stamped = bool(rows) and all("header.stamp.sec" in flat for _, flat in rows)
+    if stamped:
+        rows = [(flat["header.stamp.sec"] * 1_000_000_000 + flat["header.stamp.nanosec"], flat)
+                for _, flat in rows]
+    return ("t_header_stamp" if stamped else "t_log_time"), rows
+
+
+def table(bag, topic: str, keep=None) -> tuple[list[str], list[list]]:
+    """(column names, rows of values) of ``topic`` by the rules above."""
+    time_name, rows = decoded_rows(bag, topic, keep)
+    lengths: dict = {}
+    for _, flat in rows:
+        for path, value in flat.items():
+            if isinstance(value, _Array):
+                lengths.setdefault(path, set()).add(len(value))
+    expand = {p for p, n in lengths.items() if len(n) == 1 and next(iter(n)) <= EXPAND_MAX}
+    columns: dict = {}
+    flat_rows = []
+    for t, flat in rows:
+        out = {}
+        for path, value in flat.items():
+            if not isinstance(value, _Array):
+                out[path] = value
+            elif path in expand:
+                for i, item in enumerate(value):
+                    sub: dict = {}
+                    _flatten(item, f"{path}.{i}", sub)
+                    for k, v in sub.items():
+                        out[k] = json.dumps(_plain(list(v))) if isinstance(v, _Array) else v
+            else:
+                out[path] = json.dumps(_plain(list(value)))
+        for name in out:
+            columns.setdefault(name, None)
+        flat_rows.append((t, out))
+    names = list(columns)
+    return [time_name, *names], [[t, *(out.get(n) for n in names)] for t, out in flat_rows]
+
+
+def _text(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def seconds(ns: int) -> str:
+    sign, ns = ("-", -ns) if ns < 0 else ("", ns)
+    return f"{sign}{ns // 1_000_000_000}.{ns % 1_000_000_000:09d}"
+
+
+def write_csv(path: Path, header: list, rows: list) -> None:
+    with open(path, "w", newline="") as handle:
+        out = csv.writer(handle)
+        out.writerow(header)
+        out.writerows([seconds(row[0]), *map(_text, row[1:])] for row in rows)
+
+
+def write_parquet(path: Path, header: list, rows: list) -> None:
+    """One Parquet table: the time as int64 nanoseconds (``<name>_ns``), each column with the
+    type of its values (float64, int64, bool, string; JSON lists as strings)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    data = {f"{header[0]}_ns": pa.array([row[0] for row in rows], type=pa.int64())}
+    for k, name in enumerate(header[1:], start=1):
+        values = [row[k] for row in rows]
+        kinds = {type(v) for v in values if v is not None}
+        if kinds == {float} or kinds == {float, int}:
+            column = pa.array([None if v is None else float(v) for v in values], pa.float64())
+        elif kinds == {bool}:
+            column = pa.array(values, pa.bool_())
+        elif kinds == {int}:
+            column = pa.array(values, pa.int64() if max(map(abs, filter(None, values)),
+                                                        default=0) < 2 ** 63 else pa.uint64())
+        else:
+            column = pa.array([None if v is None else str(v) for v in values], pa.string())
+        data[name] = column
+    pq.write_table(pa.table(data), path)
