@@ -85,55 +85,100 @@ class PackedMessageIndex(MessageIndex):
 
 
 class BagWriter:
+    """A rosbag2 MCAP bag, split like ``ros2 bag record`` when ``max_bag_size`` (bytes) or
+    ``max_bag_duration`` (s of log time) is given (0 = no limit): files ``<name>_0.mcap``,
+    ``<name>_1.mcap``, ..., each finished (summary, indexes) when the next one starts, and a
+    ``metadata.yaml`` that lists them with rosbag2's per-file entries, rewritten at each split:
+    a recorder killed while writing file k leaves files 0..k-1 complete and k reindexable."""
+
     def __init__(self, folder, stream: io.BufferedIOBase | None = None,
-                 chunk_size: int = 4 * 1024 * 1024, compression: str = "zstd"):
+                 chunk_size: int = 4 * 1024 * 1024, compression: str = "zstd",
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0):
         """Write into ``folder`` (created; must not hold a bag), or into ``stream`` only."""
         self.folder = Path(folder) if folder is not None else None
-        if stream is None:
-            if (self.folder / "metadata.yaml").exists() or any(self.folder.glob("*.mcap")):
-                raise FileExistsError(f"{self.folder} already holds a bag")
-            self.folder.mkdir(parents=True, exist_ok=True)
-            self.file_name = f"{self.folder.name}_0.mcap"
-            stream = open(self.folder / self.file_name, "wb")  # noqa: SIM115 (closed in close)
-        else:
-            self.file_name = "stream.mcap"
-        self.stream = stream
         kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                  "none": CompressionType.NONE}
         if compression not in kinds:
             raise ValueError(f"compression '{compression}' is not one of {', '.join(kinds)}")
-        self.writer = Writer(stream, chunk_size=chunk_size, compression=kinds[compression],
-                             enable_data_crcs=True)  # readers check the data section too
-        self.writer.start(profile="ros2", library="pkg_mcap")
-        self.writer.flush()  # the magic and header reach the file now, not with the first chunk
+        self._compression, self._chunk_size = kinds[compression], chunk_size
+        self.max_bag_size, self.max_bag_ns = max_bag_size, round(max_bag_duration * 1e9)
+        if stream is None:
+            if (self.folder / "metadata.yaml").exists() or any(self.folder.glob("*.mcap")):
+                raise FileExistsError(f"{self.folder} already holds a bag")
+            self.folder.mkdir(parents=True, exist_ok=True)
+        elif max_bag_size or max_bag_duration:
+            raise ValueError("a bag written to a stream cannot be split")
         self.topics: dict[str, _Topic] = {}
-        self._schemas: dict[str, int] = {}
+        self.files: list = []  # (name, start, end, count) of the files already finished
         self.start_ns = None
         self.end_ns = None
         self.closed = False
+        self._open(stream)
         if self.folder is not None:
             self._write_metadata()  # a bag folder from the start, even if we are killed
+
+    def _open(self, stream=None) -> None:
+        """Start file number len(self.files) (or ``stream``), with every topic known so far."""
+        if stream is None:
+            self.file_name = f"{self.folder.name}_{len(self.files)}.mcap"
+            stream = open(self.folder / self.file_name, "wb")  # noqa: SIM115 (closed later)
+        else:
+            self.file_name = "stream.mcap"
+        self.stream = stream
+        self.writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression,
+                             enable_data_crcs=True)  # readers check the data section too
+        self.writer.start(profile="ros2", library="pkg_mcap")
+        self.writer.flush()  # the magic and header reach the file now, not with the first chunk
+        self._schemas: dict[str, int] = {}
+        self._file = [None, None, 0]  # this file's first and last log time, message count
+        for topic in self.topics.values():
+            topic.channel_id = self._register(topic.name, topic.type, topic.offered_qos)
+
+    def _register(self, name: str, type_name: str, qos: list) -> int:
+        if type_name not in self._schemas:
+            self._schemas[type_name] = self.writer.register_schema(
+                type_name, "ros2msg", definition_text(type_name).encode())
+        return self.writer.register_channel(
+            name, "cdr", self._schemas[type_name],
+            {"offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False),
+             "topic_type_hash": type_hash(type_name)})
 
     def add_topic(self, name: str, type_name: str, offered_qos: list | None = None) -> None:
         if name in self.topics:
             return
-        if type_name not in self._schemas:
-            self._schemas[type_name] = self.writer.register_schema(
-                type_name, "ros2msg", definition_text(type_name).encode())
         qos = offered_qos or [qos_dict()]
-        channel = self.writer.register_channel(
-            name, "cdr", self._schemas[type_name],
-            {"offered_qos_profiles": yaml.safe_dump(qos, sort_keys=False),
-             "topic_type_hash": type_hash(type_name)})
-        self.topics[name] = _Topic(name, type_name, channel, qos)
+        self.topics[name] = _Topic(name, type_name, self._register(name, type_name, qos), qos)
 
     def write(self, topic: str, data: bytes, log_time: int, publish_time: int | None = None):
+        first = self._file[0]
+        if self.max_bag_ns and first is not None and log_time - first >= self.max_bag_ns:
+            self._split()  # this message opens the next file, as rosbag2 splits by duration
         t = self.topics[topic]
         self._add_message(t.channel_id, log_time, data,
                           publish_time if publish_time is not None else log_time, t.count)
         t.count += 1
+        f = self._file
+        f[0] = log_time if f[0] is None else min(f[0], log_time)
+        f[1] = log_time if f[1] is None else max(f[1], log_time)
+        f[2] += 1
         self.start_ns = log_time if self.start_ns is None else min(self.start_ns, log_time)
         self.end_ns = log_time if self.end_ns is None else max(self.end_ns, log_time)
+        if self.max_bag_size and self.stream.tell() >= self.max_bag_size:
+            self._split()  # the file reached its size (chunks are written as they fill)
+
+    def _split(self) -> None:
+        self._finish_file()
+        self._open()
+        self._write_metadata()
+
+    def _finish_file(self) -> None:
+        self.writer.add_metadata("rosbag2", {
+            "serialized_metadata": yaml.safe_dump(self.metadata(), sort_keys=False),
+            "ROS_DISTRO": ROS_DISTRO})
+        self.writer.finish()
+        if self.folder is not None:
+            self.stream.close()
+        self.files.append((self.file_name, self._file[0] or 0, self._file[1], self._file[2]))
 
     def _add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int,
                      sequence: int) -> None:
@@ -178,7 +223,10 @@ class BagWriter:
     def metadata(self) -> dict:
         topics = [(t.name, t.type, t.offered_qos, type_hash(t.type), t.count)
                   for t in self.topics.values()]
-        return metadata_document(self.file_name, topics, self.start_ns or 0, self.end_ns)
+        current = [] if self.closed else [(self.file_name, self._file[0] or 0, self._file[1],
+                                           self._file[2])]
+        return metadata_document(self.file_name, topics, self.start_ns or 0, self.end_ns,
+                                 self.files + current)
 
     def _write_metadata(self) -> None:
         tmp = self.folder / "metadata.yaml.tmp"
@@ -186,16 +234,11 @@ class BagWriter:
         tmp.replace(self.folder / "metadata.yaml")
 
     def close(self) -> dict:
-        """Finish the MCAP (summary, footer) and write the final metadata.yaml."""
+        """Finish the last MCAP file (summary, footer) and write the final metadata.yaml."""
         if self.closed:
             return self.metadata()
+        self._finish_file()
         self.closed = True
-        meta = self.metadata()
-        self.writer.add_metadata("rosbag2", {
-            "serialized_metadata": yaml.safe_dump(meta, sort_keys=False),
-            "ROS_DISTRO": ROS_DISTRO})
-        self.writer.finish()
         if self.folder is not None:
-            self.stream.close()
             self._write_metadata()
-        return meta
+        return self.metadata()

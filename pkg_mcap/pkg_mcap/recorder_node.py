@@ -101,7 +101,7 @@ class RecorderNode(Node):
                            "flush_period": 1.0, "discovery_period": 0.05,
                            "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
                            "drain_period": 0.02, "batch_scheduling": True,
-                           "max_publishers": 0},
+                           "max_publishers": 0, "max_bag_size": 0, "max_bag_duration": 0.0},
                     lambda params: refuse("recorder parameters are fixed; restart to change"))
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:
@@ -113,13 +113,19 @@ class RecorderNode(Node):
         if isinstance(v["max_publishers"], bool) or not 0 <= v["max_publishers"] <= 1000:
             raise ParameterError("max_publishers", v["max_publishers"],
                                  "an integer in 0..1000 (0 = any number)")
+        if isinstance(v["max_bag_size"], bool) or v["max_bag_size"] < 0:
+            raise ParameterError("max_bag_size", v["max_bag_size"], "bytes >= 0 (0 = no split)")
+        if not v["max_bag_duration"] >= 0:
+            raise ParameterError("max_bag_duration", v["max_bag_duration"],
+                                 "seconds >= 0 (0 = no split)")
         if v["compression"] not in ("zstd", "lz4", "none"):
             raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
         output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         self.wanted = {t for t in v["topics"] if t}
         try:
             self.bag = BagWriter(Path(output), compression=v["compression"],
-                                 chunk_size=v["chunk_size"])
+                                 chunk_size=v["chunk_size"], max_bag_size=v["max_bag_size"],
+                                 max_bag_duration=v["max_bag_duration"])
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}

@@ -2,10 +2,13 @@
 
 import os
 import signal
+import subprocess
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from pkg_common.messages import graph_qos, joint_state
 from pkg_mcap.reader import BagError, read_bag
 from rclpy.duration import Duration
@@ -273,3 +276,43 @@ def test_the_sequence_check_counts_gaps_of_one_publisher_only():
     for number in (1, 2, 1, 3, 2, 7):  # two publishers interleaved: numbers go back
         two.see(number)
     assert (one.missing, two.missing) == (4, 0)
+
+
+@pytest.mark.parametrize("split", [{"max_bag_size": 150_000, "chunk_size": 32_000},
+                                   {"max_bag_duration": 0.25}], ids=["size", "duration"])
+def test_a_split_recording_is_whole_to_rosbag2s_readers_and_foxgloves(ros_context, tmp_path,
+                                                                      split):
+    """Like ros2 bag record --max-bag-size / --max-bag-duration: numbered files, each complete,
+    listed in metadata.yaml; read whole by ours, by rosbags, and file by file by Foxglove's."""
+    import json
+    import shutil
+
+    from pkg_mcap.bag_files import read_files
+
+    folder = tmp_path / "split"
+    record_lockstep_run(ros_context, folder, duration=1.0,
+                        recorder_params={"sim_clock": True, **split})
+    files = sorted(folder.glob("*.mcap"), key=lambda p: int(p.stem.rsplit("_", 1)[1]))
+    meta = yaml.safe_load((folder / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(files) >= 3 and meta["relative_file_paths"] == [p.name for p in files]
+    assert [f["message_count"] for f in meta["files"]] and sum(
+        f["message_count"] for f in meta["files"]) == meta["message_count"]
+    bag = read_files(folder)
+    assert bag.state() == "complete" and all(f.complete for f in bag.files)
+    states = read_bag(folder)["/joint_states"].once()
+    assert len(states) == 1000 and states.stamp.tolist() == sorted(states.stamp.tolist())
+    with Reader(folder) as reader:  # rosbags: the whole split bag
+        counts = {}
+        for connection, _, _ in reader.messages():
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    assert counts == read_bag(folder).counts()
+    node = shutil.which("node")
+    fox = Path(__file__).resolve().parents[2] / "tests" / "foxglove" / "check_bag.js"
+    total = {}
+    for file in files:
+        out = subprocess.run([node, str(fox), str(file)], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode == 0, out.stderr
+        for topic, n in json.loads(out.stdout)["counts"].items():
+            total[topic] = total.get(topic, 0) + n
+    assert total == counts
