@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from .mcap_file import McapError, read_mcap
+from .mcap_file import McapContents, McapError, read_mcap
 
 _NUMBERED = re.compile(r"(.*)_(\d+)\.mcap$")
 
@@ -84,9 +84,10 @@ def bag_files(path) -> tuple[list[Path], dict, list[str]]:
                             "folder's .mcap files instead")
         info = meta.get("rosbag2_bagfile_information", {}) if isinstance(meta, dict) else {}
         storage = info.get("storage_identifier") if isinstance(info, dict) else None
+        if storage == "sqlite3":
+            return [path], meta, warnings  # read through rosbags (read_files)
         if storage and storage != "mcap":
-            raise BagError(f"{path}: a {storage} bag; this tool reads MCAP bags "
-                           "(storage_identifier: mcap)")
+            raise BagError(f"{path}: a {storage} bag; this tool reads MCAP and SQLite3 bags")
         listed = _listed(path, meta)
         if listed is not None:
             missing = [f.name for f in listed if not f.is_file()]
@@ -110,6 +111,10 @@ def bag_files(path) -> tuple[list[Path], dict, list[str]]:
 def read_files(path) -> BagContents:
     """Every file of the bag at ``path``, read and checked; raises BagError."""
     files, meta, warnings = bag_files(path)
+    if files and files[0].is_dir():  # a SQLite3 bag
+        bag = BagContents(Path(path), [_read_sqlite(files[0])], meta, warnings)
+        _check_metadata(bag)
+        return bag
     contents = []
     for file in files:
         try:
@@ -156,3 +161,36 @@ def _check_metadata(bag: BagContents) -> None:
     if wrong:
         bag.warnings.append(f"{bag.path / 'metadata.yaml'} does not match the files ("
                             + "; ".join(wrong) + "); scripts/bag.sh reindex rewrites it")
+
+
+def _read_sqlite(folder: Path) -> McapContents:
+    """A SQLite3 bag (rosbag2's other storage) as the records an MCAP file would hold, read
+    with rosbags: the schemas are the definitions the bag stores, the messages its CDR bytes.
+    (SQLite has no chunk CRCs: only what rosbags refuses is found damaged.)"""
+    from mcap.records import Channel, Schema
+    from rosbags.rosbag2 import Reader, ReaderError
+
+    db_files = sorted(folder.glob("*.db3"))
+    out = McapContents(db_files[0] if db_files else folder,
+                       sum(p.stat().st_size for p in db_files))
+    try:
+        with Reader(folder) as reader:
+            for connection in reader.connections:
+                definition = getattr(connection.msgdef, "data", "") or ""
+                out.schemas[connection.id] = Schema(
+                    id=connection.id, name=connection.msgtype, encoding="ros2msg",
+                    data=definition.encode())
+                qos = getattr(connection.ext, "offered_qos_profiles", "") or ""
+                out.channels[connection.id] = Channel(
+                    id=connection.id, schema_id=connection.id, topic=connection.topic,
+                    message_encoding=getattr(connection.ext, "serialization_format", "cdr"),
+                    metadata={"offered_qos_profiles": qos if isinstance(qos, str) else ""})
+            sequence = 0
+            for connection, timestamp, data in reader.messages():
+                out.messages.append((connection.id, timestamp, bytes(data), timestamp,
+                                     sequence))
+                sequence += 1
+    except (ReaderError, OSError) as err:
+        raise BagError(f"{folder}: cannot read this SQLite3 bag ({err})") from None
+    out.footer = True  # a closed database is whole
+    return out

@@ -177,7 +177,8 @@ def info(path) -> str:
              f"messages, {c.state()})" for c, mine in s.per_file]
     lines = [f"Files:             {files[0]}", *(f"                   {f}" for f in files[1:]),
              f"Bag size:          {_size(sum(c.size for c in bag.files))}",
-             "Storage id:        mcap",
+             "Storage id:        " + ("sqlite3" if any(c.path.suffix == ".db3" for c in bag.files)
+                                      else "mcap"),
              f"Duration:          {_time(end - start if start is not None else None)}",
              f"Start (log time):  {_time(start)}",
              f"End (log time):    {_time(end)}",
