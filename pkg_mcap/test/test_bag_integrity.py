@@ -370,3 +370,27 @@ def test_a_sqlite_bag_written_by_rosbags_is_read_and_exported(tmp_path):
         rows = list(csv.DictReader(handle))
     assert [float(r["a.position"]) for r in rows] == [n / 3 for n in range(50)]
     assert read_bag(folder)["/joint_states"].stamp.tolist() == [n * 1_000_000 for n in range(50)]
+
+
+def test_service_event_topics_are_listed_as_services(tmp_path):
+    """rosbag2 records a service's events on <service>/_service_event; ros2 bag info lists
+    them under Services, apart from the topics."""
+    path = tmp_path / "services.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2")
+        schema = writer.register_schema("example_interfaces/srv/AddTwoInts_Event", "ros2msg",
+                                        b"")
+        events = writer.register_channel("/add_two_ints/_service_event", "cdr", schema)
+        plain = writer.register_channel("/chatter", "cdr", schema)
+        for n in range(2):
+            writer.add_message(events, n, b"\x00\x01\x00\x00", n)
+        writer.add_message(plain, 5, b"\x00\x01\x00\x00", 5)
+        writer.finish()
+    out = bag_tools("info", path)
+    assert out.returncode == 0, out.stderr
+    services = out.stdout.split("Services:")[1]
+    assert services.splitlines()[0].strip() == "1"
+    assert "Service: /add_two_ints | Type: example_interfaces/srv/AddTwoInts_Event | Count: 2" \
+        in services
+    assert "Topic: /chatter" in out.stdout.split("Services:")[0]

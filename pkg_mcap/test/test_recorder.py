@@ -316,3 +316,39 @@ def test_a_split_recording_is_whole_to_rosbag2s_readers_and_foxgloves(ros_contex
         for topic, n in json.loads(out.stdout)["counts"].items():
             total[topic] = total.get(topic, 0) + n
     assert total == counts
+
+
+def test_a_split_recorder_killed_in_file_k_leaves_the_others_complete(ros_context, tmp_path):
+    """SIGKILL while the recorder writes its last file: every earlier file is complete, the
+    last one truncated, and reindex makes the whole bag complete with nothing lost that was
+    flushed."""
+    from pkg_mcap.bag_files import read_files
+
+    folder = tmp_path / "bag"
+    proc = start_recorder(folder, "-p", "flush_period:=0.2", "-p", "max_bag_duration:=0.5",
+                          "-p", "sim_clock:=true")  # log time = the stamps, 0 .. 1.799 s
+    talker = Talker(ros_context)
+    try:
+        with spinning(ros_context, talker):
+            talker.deliver(1800)  # stamps 0 .. 1.799 s: files of 0.5 s of log time
+            wait_until(lambda: readable(folder) >= 1800, 10, "the flushed messages")
+        proc.kill()
+        proc.wait(timeout=10)
+    finally:
+        proc.kill()
+    bag = read_files(folder)
+    *earlier, last = bag.files
+    assert len(earlier) >= 1 and all(f.complete for f in earlier)
+    assert not last.footer and bag.state() == "TRUNCATED"
+    assert bag_tools_reindex(folder).returncode == 0
+    whole = read_files(folder)
+    assert whole.state() == "complete" and whole.warnings == []
+    positions = read_bag(folder)["/joint_states"].signal("position", "a")
+    np.testing.assert_array_equal(positions, np.arange(1800))
+
+
+def bag_tools_reindex(folder):
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "pkg_mcap.bag_tools", "reindex", str(folder)],
+                          capture_output=True, text=True, timeout=60)
