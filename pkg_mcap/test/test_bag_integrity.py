@@ -2,7 +2,7 @@
 
 The reference for every message is mcap's own reader on the undamaged file (not ours); split
 bags are written with mcap's own Writer, and the two bags rosbag2 wrote (../shared/realbags)
-are read against their own metadata.yaml."""
+are read against their own metadata.yaml (tests/realbags)."""
 
 import random
 import subprocess
@@ -20,7 +20,9 @@ from pkg_mcap.bag_writer import BagWriter, metadata_document
 from pkg_mcap.reader import BagError, read_bag, read_raw
 from rclpy.serialization import serialize_message
 
-REALBAGS = Path(__file__).resolve().parents[2].parent / "shared" / "realbags"
+# rosbag2's own test bags (Apache-2.0; tests/realbags/README.md), copied from
+# ../shared/realbags so that any clone has them
+REALBAGS = Path(__file__).resolve().parents[2] / "tests" / "realbags"
 
 
 def bag_tools(*args):
