@@ -290,7 +290,7 @@ def _raise_stopped(signum, frame):
 def parse_args(argv):
     from .checks import law_names, scenarios
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
     parser.add_argument("--scenario", required=True, help=", ".join(scenarios()))
     parser.add_argument("--law", required=True, help=", ".join(law_names()))
     parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))

@@ -128,7 +128,23 @@ def _validate(config, prefix: str) -> None:
     except ParameterError:
         raise
     except ValueError as err:
-        raise ParameterError(prefix, config, str(err)) from None
+        field_name = _culprit(config, str(err))
+        name = f"{prefix}.{field_name}" if field_name else prefix
+        value = getattr(config, field_name) if field_name else config
+        raise ParameterError(name, value, str(err)) from None
+
+
+def _culprit(config, message: str) -> str | None:
+    """The field a config's ``validate()`` refused: of the fields set away from their
+    defaults, the first the message names, else the first; None when none was set."""
+    changed = []
+    for f in dataclasses.fields(config):
+        default = f.default if f.default is not dataclasses.MISSING else (
+            f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
+        if getattr(config, f.name) != default:
+            changed.append(f.name)
+    named = [f for f in changed if f in message]
+    return (named or changed or [None])[0]
 
 
 def make_law(config: ControllerConfig):
@@ -137,7 +153,10 @@ def make_law(config: ControllerConfig):
     context = {"variant": config.variant, "effort_limit": config.effort_limit}
     accepted = inspect.signature(spec.cls).parameters
     kwargs = {k: v for k, v in context.items() if k in accepted}
-    return spec.cls(config.config_for(spec), config.estimate, config.trajectory, **kwargs)
+    law = spec.cls(config.config_for(spec), config.estimate, config.trajectory, **kwargs)
+    if not isinstance(getattr(law, "name", None), str):
+        law.name = spec.name  # the contract's name is the registered one when a law has none
+    return law
 
 
 def _tuple(value):

@@ -134,11 +134,12 @@ def test_bad_parameters_of_the_new_laws_exit_2(ros_domain, arg, text):
 
 @pytest.fixture(scope="module")
 def example_law(tmp_path_factory):
-    """The example package of tests/example_law, installed into a folder of its own."""
+    """The plug-in example of examples/pd_law (the README's contract, followed literally: no
+    ``name`` attribute), installed into a folder of its own."""
     target = tmp_path_factory.mktemp("site")
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
                     "--no-build-isolation", "--disable-pip-version-check", "--target",
-                    str(target), str(ROOT / "tests" / "example_law")], check=True,
+                    str(target), str(ROOT / "examples" / "pd_law")], check=True,
                    capture_output=True, timeout=300)
     sys.path.insert(0, str(target))
     laws.registry.cache_clear()
@@ -169,4 +170,5 @@ def test_a_law_from_another_package_runs_in_process_and_through_the_graph(exampl
     bad = run_module("pkg_controllers.controller_node", "-p", "law:=pd_example",
                      "-p", "pd_example.kp:=-3", env=env, timeout=60)
     assert bad.returncode == 2 and "kp and kd must be > 0" in bad.stderr, bad.stderr
+    assert "parameter 'pd_example.kp' = -3.0" in bad.stderr, bad.stderr  # not the config
     assert "Traceback" not in bad.stderr
