@@ -92,16 +92,20 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
+def parameters() -> dict:
+    """The node's parameters and their defaults (docs/parameters.md is generated from it)."""
+    return {"output": "", "topics": [""], "compression": "zstd", "flush_period": 1.0,
+            "discovery_period": 0.05, "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
+            "drain_period": 0.02, "batch_scheduling": True, "max_publishers": 0,
+            "max_bag_size": 0, "max_bag_duration": 0.0}
+
+
 class RecorderNode(Node):
     NODE_NAME = "recorder"
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        v = declare(self, {"output": "", "topics": [""], "compression": "zstd",
-                           "flush_period": 1.0, "discovery_period": 0.05,
-                           "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
-                           "drain_period": 0.02, "batch_scheduling": True,
-                           "max_publishers": 0, "max_bag_size": 0, "max_bag_duration": 0.0},
+        v = declare(self, parameters(),
                     lambda params: refuse("recorder parameters are fixed; restart to change"))
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:

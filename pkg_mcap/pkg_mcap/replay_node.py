@@ -56,16 +56,20 @@ def check(values: dict) -> None:
                              "must be >= 0")
 
 
+def parameters() -> dict:
+    """The node's parameters and their defaults (docs/parameters.md is generated from it)."""
+    return {"bag": "", "rate": 1.0, "loop": False, "topics": [""], "start_offset": 0.0,
+            "publish_clock": True, "mode": "timed", "tolerance": 0.0, "timeout": 5.0,
+            "wait_for_subscribers": 0, "discovery_settle": 0.5, "discovery_timeout": 5.0}
+
+
 class ReplayNode(Node):
     NODE_NAME = "replay"
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        v = self.values = declare(self, {
-            "bag": "", "rate": 1.0, "loop": False, "topics": [""], "start_offset": 0.0,
-            "publish_clock": True, "mode": "timed", "tolerance": 0.0, "timeout": 5.0,
-            "wait_for_subscribers": 0, "discovery_settle": 0.5, "discovery_timeout": 5.0},
-            lambda p: refuse("replay parameters are fixed"))
+        v = self.values = declare(self, parameters(),
+                                  lambda p: refuse("replay parameters are fixed"))
         check(v)
         self.done = Future()
         self._created = time.monotonic()

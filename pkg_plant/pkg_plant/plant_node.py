@@ -60,14 +60,19 @@ def decode_effort(data: bytes):
     return stamp_to_ns(msg.header.stamp), values[0], None
 
 
+def parameters() -> dict:
+    """The node's parameters and their defaults (docs/parameters.md is generated from it):
+    the run settings and physics, and where to write the run's figures at the end."""
+    return {**defaults(), "status_file": ""}
+
+
 class PlantNode(Node):
     NODE_NAME = "plant"
     LIVE = ("effort_limit", "command_timeout", "resend_period")  # changeable while running
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, {**defaults(), "status_file": ""},
-                               self._on_set_parameters)
+        self._values = declare(self, parameters(), self._on_set_parameters)
         settings, config, initial = configure(self._values)
         if settings.fifo_priority:
             apply_fifo_priority(self, settings.fifo_priority)
