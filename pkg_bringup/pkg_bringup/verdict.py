@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 # Late periods above this share make a realtime run ``degraded``. Measured on this two-core
-# machine, idle: 0.1-0.4 % late in runs with no fault (README: "Realtime runs").
+# machine, idle: 0.12-0.46 % late in runs with no fault (docs/faults.md).
 LATE_DEGRADED_PCT = 1.0
 
 

@@ -31,7 +31,7 @@
   The QoS policies ROS sets (reliability, durability, history, depth) still come from ROS.
   Not set: the shared-memory health check (1 s). 30 s kept a recorder stalled for 2-3 s from
   being cut off, but a subscriber restarted beside a running publisher then heard nothing
-  for 20 s (README, "Nothing recorded is lost silently").
+  for 20 s (docs/topics.md, "Nothing recorded is lost silently").
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="adaptive_control_lab_participant" is_default_profile="true">

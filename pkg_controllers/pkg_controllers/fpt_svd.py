@@ -17,7 +17,7 @@ Per control step n, with the measured (q, q̇) at t_n:
 U, D, V come from :class:`SvdGrid` (10·Ĥ⁻¹ on the grid, computed once). The buffer starts at
 α_0 / (1 - β) so that the first step uses α_0. The bound α_max (default 1; 0 = none) reads the
 paper's "0 < α < 2" after (7) and "K is the maximum allowable step length" before (9): without
-it every step is ≈ K long in x whatever the error, and the command chatters (README).
+it every step is ≈ K long in x whatever the error, and the command chatters (docs/decisions.md).
 
 Held commands: when the plant reports (in the state's effort) a drive other than the law's last
 command, the iteration continues from the x that the affine model maps to the applied drive,
@@ -45,7 +45,7 @@ from .law import LawOutput
 from .svd_grid import PAPER_GRID, SvdGrid
 from .trajectory import NominalTrajectory
 
-# 'refresh_first': buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (the default; see README).
+# 'refresh_first': buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (the default; see docs/decisions.md).
 # 'use_first': α = (1-β) buf_n, then buf_{n+1} = β buf_n + α_n, the literal order of the text;
 # it applies the α of the previous step to the current c, so the step is no longer bounded by K.
 BUFFER_ORDERS = ("refresh_first", "use_first")

@@ -3,7 +3,7 @@
 Laws are found through the entry-point group ``pkg_controllers.laws`` (``NAME =
 "module:LawClass"``), the built-in ones too (setup.py), so that a law from any installed
 package is selected with ``law:=NAME`` in controller_node and in the in-process loop alike.
-The contract (README: Writing a law):
+The contract (docs/laws.md, "Writing a law"; examples/pd_law):
 
 - ``LawClass.Config`` is a frozen dataclass whose fields, all with defaults, become the
   parameters ``NAME.<field>`` (a field with ``metadata={"param": "x"}`` is the parameter

@@ -1,5 +1,5 @@
 """A control law from a package of its own: the plug-in contract of pkg_controllers, followed
-literally (README, "Writing a law"; a test installs this very package and runs it through the
+literally (docs/laws.md, "Writing a law"; a test installs this very package and runs it through the
 graph). Here a PD law on the nominal trajectory.
 
 Install it into the lab's .venv and select it:
