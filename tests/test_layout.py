@@ -86,3 +86,19 @@ def test_colcon_builds_all_packages_and_installs_the_scenarios(tmp_path):
     assert Path(where) == install / "pkg_bringup" / "share" / "pkg_bringup" / "config"
     assert names.split(",") == ["disturbance", "exact", "friction", "friction_disturbance",
                                 "imprecise"]
+
+
+def test_python_started_in_the_repository_root_imports_the_real_packages():
+    """The package folders (pkg_analysis/ holding pkg_analysis/) would shadow the editable
+    installs as namespace packages; compat-mode installs put the real ones first."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    names = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
+             "pkg_analysis", "pkg_bringup")
+    out = subprocess.run([sys.executable, "-c", "import importlib; print(*(importlib."
+                          f"import_module(n).__file__ for n in {names!r}))"], cwd=root,
+                         capture_output=True, text=True, timeout=60)
+    files = out.stdout.split()
+    assert len(files) == len(names) and "None" not in files, out.stdout + out.stderr

@@ -54,7 +54,8 @@ def test_every_step_of_the_readme_tour_prints_what_it_says(tmp_path, ros_domain)
         controller = None
         if commands[0].startswith("scripts/set_param.sh"):  # it needs a running controller
             controller = start_module("pkg_controllers.controller_node")
-            wait_until(lambda: controller.pid in participants(ros_domain), 20, "the node")
+            pid = controller.pid
+            wait_until(lambda pid=pid: pid in participants(ros_domain), 20, "the node")
         try:
             output = "".join(run(command, tmp_path, env) for command in commands)
         finally:

@@ -45,7 +45,7 @@ from .law import LawOutput
 from .svd_grid import PAPER_GRID, SvdGrid
 from .trajectory import NominalTrajectory
 
-# 'refresh_first': buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (the default; see docs/decisions.md).
+# refresh_first: buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (default; docs/decisions.md).
 # 'use_first': α = (1-β) buf_n, then buf_{n+1} = β buf_n + α_n, the literal order of the text;
 # it applies the α of the previous step to the current c, so the step is no longer bounded by K.
 BUFFER_ORDERS = ("refresh_first", "use_first")
