@@ -2,6 +2,11 @@
 # Benchmarks (figures and ratios measured in one run; not tests). Run one graph at a time.
 # Usage: scripts/bench.sh [core|mcap|graph|realtime|sweep ...]   (default: all)
 set -euo pipefail
+if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then
+  printf "usage: %s\n\n%s\n" "scripts/bench.sh [core|mcap|graph|realtime|sweep ...]" \
+    "Benchmarks: figures and ratios measured in one run (default: all). Run one graph at a time; see docs/benchmarks.md."
+  exit 0
+fi
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
 cd "$ROOT"

@@ -102,3 +102,20 @@ def test_python_started_in_the_repository_root_imports_the_real_packages():
                          capture_output=True, text=True, timeout=60)
     files = out.stdout.split()
     assert len(files) == len(names) and "None" not in files, out.stdout + out.stderr
+
+
+def test_every_scripts_help_is_whole_and_of_one_shape():
+    """usage: scripts/NAME ..., then a description that does not stop mid-sentence."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    for script in sorted((root / "scripts").glob("*.sh")):
+        if script.name in ("setup_env.sh", "test.sh"):  # sourced; pytest's own --help
+            continue
+        out = subprocess.run(["bash", str(script), "--help"], capture_output=True, text=True,
+                             timeout=120)
+        assert out.returncode == 0 and "Traceback" not in out.stderr, (script, out.stderr)
+        text = out.stdout
+        assert text.startswith(f"usage: scripts/{script.name}"), (script.name, text[:200])
+        description = text.split("\n\n")[1].strip()
+        assert description and description.rstrip().endswith((".", ")")), (script, description)

@@ -15,6 +15,7 @@ import sys
 import time
 from pathlib import Path
 
+from pkg_common.scripts import script_name
 from pkg_mcap.reader import BagError, read_bag
 
 from . import figures, metrics, report
@@ -82,7 +83,8 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="Metrics, figures and a report of bags.")
+    parser = argparse.ArgumentParser(
+        prog=script_name(), description="Metrics, figures and a report of bags.")
     parser.add_argument("bags", nargs="+", help="bag folders or .mcap files")
     parser.add_argument("--out", type=Path, default=Path("analysis"),
                         help="folder for figures and report.md (default: ./analysis)")

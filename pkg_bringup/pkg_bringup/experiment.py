@@ -37,6 +37,7 @@ from pkg_common.domains import (
     stale_ports_warning,
 )
 from pkg_common.names import GRAPH_TOPICS
+from pkg_common.scripts import script_name
 
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
 from .verdict import Verdict, judge
@@ -290,7 +291,9 @@ def _raise_stopped(signum, frame):
 def parse_args(argv):
     from .checks import law_names, scenarios
 
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0].replace("\n", " "))
+    parser = argparse.ArgumentParser(
+
+        prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
     parser.add_argument("--scenario", required=True, help=", ".join(scenarios()))
     parser.add_argument("--law", required=True, help=", ".join(law_names()))
     parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))

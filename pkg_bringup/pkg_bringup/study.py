@@ -26,6 +26,7 @@ from pathlib import Path
 
 from pkg_analysis.analyze import analyse, analyse_run
 from pkg_analysis.metrics import SETTLE
+from pkg_common.scripts import script_name
 
 from pkg_analysis import claims, report
 
@@ -49,7 +50,8 @@ def resolve_law(name: str) -> tuple[str, dict]:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
     parser.add_argument("--out", type=Path, default=Path("runs/paper"))
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pkg_common.scripts import script_name
 
 from pkg_analysis import metrics
 
@@ -330,7 +331,8 @@ def write_csv(rows: list, spec: Spec, path: Path) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
     parser.add_argument("--laws", default="slotine_li,fpt_svd")
     parser.add_argument("--vary", action="append", default=[], metavar="NODE:PARAM=A:B:N",
                         required=True)

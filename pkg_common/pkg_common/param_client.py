@@ -20,6 +20,7 @@ from rclpy.parameter import Parameter
 
 from .domains import stale_ports_warning
 from .runner import set_default_environment
+from .scripts import script_name
 
 
 def parse_assignment(text: str) -> Parameter:
@@ -34,7 +35,8 @@ def parse_assignment(text: str) -> Parameter:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
     parser.add_argument("node", help="node name, e.g. controller")
     parser.add_argument("assignments", nargs="+", type=parse_assignment, metavar="NAME:=VALUE")
     parser.add_argument("--timeout", type=float, default=10.0)

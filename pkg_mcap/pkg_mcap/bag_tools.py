@@ -39,6 +39,7 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
+from pkg_common.scripts import script_name
 
 from . import export
 from .bag_files import BagContents, read_files
@@ -404,7 +405,9 @@ def _joint_state_rows(topic: str, rows: list):
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description="info, reindex and export of MCAP bags")
+    parser = argparse.ArgumentParser(
+        prog=script_name(), description="info, reindex and export of rosbag2 bags (MCAP, "
+        "split or not, and SQLite3), every file read and checked.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("info", help="like ros2 bag info").add_argument("bag")
     sub.add_parser("reindex", help="like ros2 bag reindex").add_argument("bag")
