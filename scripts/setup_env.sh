@@ -20,11 +20,8 @@ __lab_setup() {
   fi
   # The checkout's own path is part of the stamp: a copy of the checkout with its .venv copied
   # along would otherwise run the original's code (the editable installs point there).
-  # And the install mode: "compat" editable installs put each package folder on sys.path, so
-  # that Python started in the repository root imports the real packages, not the folders of
-  # the same name as namespace packages (the default mode's import hook comes after them).
   want="$(cd "$root" && { cat requirements.txt ${packages[@]/%//setup.py}
-                          echo "$root editable_mode=compat"; } | sha256sum | cut -d' ' -f1)"
+                          echo "$root"; } | sha256sum | cut -d' ' -f1)"
   stamp="$venv/.project-stamp"
   if [ "$(cat "$stamp" 2>/dev/null)" != "$want" ]; then
     echo "setup: installing requirements.txt and the packages into .venv" >&2
@@ -32,8 +29,7 @@ __lab_setup() {
     if ! { "$venv/bin/python" -m pip install --disable-pip-version-check -r "$root/requirements.txt"
            for pkg in "${packages[@]}"; do
              (cd "$root" && "$venv/bin/python" -m pip install --disable-pip-version-check \
-               --no-deps --no-build-isolation --config-settings editable_mode=compat \
-               -e "./$pkg")
+               --no-deps --no-build-isolation -e "./$pkg")
            done; } >"$log" 2>&1; then
       grep -v '^WARNING: Location' "$log" | tail -n 30 >&2
       echo "setup: failed; the whole pip log is $log" >&2

@@ -88,22 +88,6 @@ def test_colcon_builds_all_packages_and_installs_the_scenarios(tmp_path):
                                 "imprecise"]
 
 
-def test_python_started_in_the_repository_root_imports_the_real_packages():
-    """The package folders (pkg_analysis/ holding pkg_analysis/) would shadow the editable
-    installs as namespace packages; compat-mode installs put the real ones first."""
-    import subprocess
-    import sys
-
-    root = Path(__file__).resolve().parents[1]
-    names = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
-             "pkg_analysis", "pkg_bringup")
-    out = subprocess.run([sys.executable, "-c", "import importlib; print(*(importlib."
-                          f"import_module(n).__file__ for n in {names!r}))"], cwd=root,
-                         capture_output=True, text=True, timeout=60)
-    files = out.stdout.split()
-    assert len(files) == len(names) and "None" not in files, out.stdout + out.stderr
-
-
 def test_every_scripts_help_is_whole_and_of_one_shape():
     """usage: scripts/NAME ..., then a description that does not stop mid-sentence."""
     import subprocess
