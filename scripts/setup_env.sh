@@ -37,6 +37,15 @@ __lab_setup() {
     fi
     echo "$want" > "$stamp"
   fi
+  # The editable installs' import hook goes first: Python started in the repository root
+  # (sys.path[0] = '') otherwise imports the package folders of the same name (pkg_plant/
+  # holding pkg_plant/) as empty namespace packages. A .pth line runs at start-up; this one is
+  # read after setuptools' __editable__ files (alphabetical order).
+  local sp first='import sys; sys.meta_path[:] = sorted(sys.meta_path, key=lambda f: "_EditableFinder" not in getattr(f, "__name__", ""))'
+  for sp in "$venv"/lib/python3*/site-packages; do
+    [ "$(cat "$sp/zz_lab_editable_first.pth" 2>/dev/null)" = "$first" ] || \
+      printf '%s\n' "$first" > "$sp/zz_lab_editable_first.pth"
+  done
   local index="$venv/share/ament_index/resource_index/packages"
   mkdir -p "$index"
   for pkg in "${packages[@]}"; do

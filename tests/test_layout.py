@@ -103,3 +103,19 @@ def test_every_scripts_help_is_whole_and_of_one_shape():
         assert text.startswith(f"usage: scripts/{script.name}"), (script.name, text[:200])
         description = text.split("\n\n")[1].strip()
         assert description and description.rstrip().endswith((".", ")")), (script, description)
+
+
+def test_python_started_in_the_repository_root_imports_the_real_packages():
+    """The package folders (pkg_analysis/ holding pkg_analysis/) would shadow the editable
+    installs as namespace packages; setup_env.sh puts the installs' import hook first."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[1]
+    names = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
+             "pkg_analysis", "pkg_bringup")
+    out = subprocess.run([sys.executable, "-c", "import importlib; print(*(importlib."
+                          f"import_module(n).__file__ for n in {names!r}))"], cwd=root,
+                         capture_output=True, text=True, timeout=60)
+    files = out.stdout.split()
+    assert len(files) == len(names) and "None" not in files, out.stdout + out.stderr
