@@ -18,3 +18,10 @@ def test_it_names_a_parameter_of_each_node_that_the_readme_relies_on():
     for name in ("command_timeout", "stale_action", "max_error", "max_publishers",
                  "max_bag_size", "fpt_svd.alpha_max", "profile", "wait_for_subscribers"):
         assert f"| `{name}` |" in text, name
+
+
+def test_every_scenario_file_is_in_the_scenarios_reference():
+    root = Path(__file__).resolve().parents[2]
+    text = (root / "docs" / "scenarios.md").read_text()
+    names = sorted(p.stem for p in (root / "pkg_bringup" / "config").glob("*.yaml"))
+    assert names and all(f"| `{name}` |" in text for name in names), names
