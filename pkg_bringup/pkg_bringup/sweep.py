@@ -131,8 +131,10 @@ def point_values(spec: Spec, law: str, point: dict) -> dict:
                        _adjuster(point), label="--vary")
 
 
-def run_point(spec: Spec, law: str, point: dict) -> dict:
-    """One closed loop, as the graph would run it; the metrics of its settled window."""
+def run_point(spec: Spec, law: str, point: dict, values: dict | None = None) -> dict:
+    """One closed loop, as the graph would run it; the metrics of its settled window.
+    ``values``: the nodes' parameter values, resolved by the client (``point_values``), so
+    that a worker needs the packages alone: no ROS environment, no scenario files."""
     from pkg_controllers.closed_loop import run_closed_loop
     from pkg_controllers.laws import configure as configure_controller
     from pkg_controllers.laws import make_law
@@ -141,7 +143,8 @@ def run_point(spec: Spec, law: str, point: dict) -> dict:
     from pkg_plant.run_settings import configure as configure_plant
     from pkg_plant.stepper import PlantStepper
 
-    values = point_values(spec, law, point)
+    if values is None:
+        values = point_values(spec, law, point)
     settings, plant_config, initial = configure_plant(values["plant"])
     disturbance = None
     if settings.use_disturbance:
@@ -196,10 +199,48 @@ def run_batch(spec_dict: dict, tasks: list) -> list:
                 spec_dict["scenario"], spec_dict["duration"], spec_dict["settle"],
                 spec_dict["max_error"])
     rows = []
-    for law, point in tasks:
-        row = run_point(spec, law, point)
+    for law, point, values in tasks:
+        row = run_point(spec, law, point, values)
         rows.append({"law": law, **point, **row, "worker": where})
     return rows
+
+
+PACKAGES = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
+            "pkg_analysis", "pkg_bringup")
+
+
+def package_versions() -> dict:
+    """Our packages' installed versions here (None where one is missing): a worker must run
+    the same code as the client, or its points are not the client's."""
+    from importlib import import_module
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = {}
+    for name in PACKAGES:
+        try:
+            import_module(name)
+            out[name] = version(name)
+        except (ImportError, PackageNotFoundError):
+            out[name] = None
+    return out
+
+
+def check_workers(client) -> None:
+    """Refuse, in one line, a cluster whose workers lack our packages or run other versions."""
+    mine = package_versions()
+    problems = []
+    for worker, theirs in sorted(client.run(package_versions).items()):
+        missing = [n for n in PACKAGES if theirs.get(n) is None]
+        other = [f"{n} {theirs[n]} (here {mine[n]})" for n in PACKAGES
+                 if theirs.get(n) is not None and theirs[n] != mine[n]]
+        if missing:
+            problems.append(f"{worker} lacks {', '.join(missing)}")
+        if other:
+            problems.append(f"{worker} has {', '.join(other)}")
+    if problems:
+        raise ExperimentError("sweep", "the cluster cannot run these points: "
+                              + "; ".join(problems) + " (install the seven packages on every "
+                              "worker: pip install -e ./pkg_* from this checkout)")
 
 
 def _key(law: str, point: dict) -> str:
@@ -261,7 +302,7 @@ def _client(scheduler: str | None, workers: int):
         # silence_logs=CRITICAL: a worker's heartbeat racing the cluster's close logged a
         # traceback after a finished sweep; a task's own failure still reaches us via its future
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)
+                               host="127.0.0.1", dashboard_address=None, silence_logs=50)
     return Client(cluster), cluster
 
 
@@ -276,13 +317,16 @@ def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int 
         point_values(spec, law, points[0])
         point_values(spec, law, points[-1])
     done = load_done(out, spec)
-    tasks = [(law, p) for law in spec.laws for p in points if _key(law, p) not in done]
+    # Each task carries its nodes' values, resolved here: a worker needs only the packages.
+    tasks = [(law, p, point_values(spec, law, p)) for law in spec.laws for p in points
+             if _key(law, p) not in done]
     total = len(spec.laws) * len(points)
     log(f"sweep: {total} points ({len(done)} kept from {out}), {spec.duration} s each")
     if tasks:
         workers = workers or os.cpu_count() or 1
         client, cluster = _client(scheduler, workers)
         try:
+            check_workers(client)
             started, finished = time.monotonic(), len(done)
             nworkers = max(1, len(client.scheduler_info()["workers"]))
             futures = [client.submit(run_batch, spec.as_dict(), batch, pure=False)

@@ -144,3 +144,91 @@ def test_bad_input_is_one_line(tmp_path, args, words):
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr
     assert all(w in lines[0] for w in words) and "Traceback" not in proc.stderr, lines[0]
     assert os.path.isdir(tmp_path) and not (tmp_path / "sw" / "results.csv").exists()
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class _Cluster:
+    """A `dask scheduler` and one `dask worker` of this .venv as separate processes, the
+    worker in a bare environment (``env -i``: no ROS variables, no AMENT_PREFIX_PATH), as on a
+    cluster node; ``site=False`` starts it without site's .pth files, so without our
+    (editable) packages: a cluster that lacks them."""
+
+    def __init__(self, tmp_path, site: bool = True):
+        import subprocess
+
+        venv = ROOT / ".venv"
+        self.address = f"tcp://127.0.0.1:{_free_port()}"
+        bare = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+        self.scheduler = subprocess.Popen(
+            [str(venv / "bin" / "python"), "-m", "distributed.cli.dask_scheduler", "--host",
+             "127.0.0.1", "--port", self.address.rsplit(":", 1)[1], "--no-dashboard"],
+            env=bare, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        python = [str(venv / "bin" / "python")]
+        if not site:
+            bare["PYTHONPATH"] = str(next((venv / "lib").glob("python3*/site-packages")))
+            python.append("-S")
+        self.worker = subprocess.Popen(
+            [*python, "-m", "distributed.cli.dask_worker", self.address, "--nworkers", "1",
+             "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
+            env=bare, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=60)
+
+    def close(self):
+        for proc in (self.worker, self.scheduler):
+            proc.terminate()
+            proc.wait(timeout=30)
+
+
+def _rows(path):
+    import csv
+
+    with open(path) as handle:
+        return [{k: v for k, v in row.items() if k != "worker"} for row in csv.DictReader(handle)]
+
+
+def test_a_bare_dask_worker_needs_only_the_packages_and_gives_the_same_results(tmp_path):
+    """Each task carries its nodes' values, resolved by the client: a worker started with
+    env -i (no ROS environment, no scenario files) computes every point, equal to the last
+    bit to the LocalCluster's."""
+    spec = Spec(("slotine_li", "fpt_svd"), (Axis.parse("plant:friction_scale=0:2:3"),),
+                "friction", 0.5, 0.25, 1.0)
+    local = tmp_path / "local"
+    local.mkdir()
+    run_sweep(spec, local, workers=1, log=lambda m: None)
+    cluster = _Cluster(tmp_path)
+    try:
+        remote = tmp_path / "remote"
+        remote.mkdir()
+        run_sweep(spec, remote, scheduler=cluster.address, log=lambda m: None)
+    finally:
+        cluster.close()
+    assert _rows(remote / "results.csv") == _rows(local / "results.csv")
+    assert len(_rows(local / "results.csv")) == 6
+
+
+def test_a_cluster_without_our_packages_is_refused_before_any_task_runs(tmp_path):
+    import subprocess
+
+    cluster = _Cluster(tmp_path, site=False)
+    try:
+        out = subprocess.run(["bash", str(ROOT / "scripts" / "sweep.sh"), "--laws", "fpt_svd",
+                              "--vary", "plant:friction_scale=0:1:2", "--duration", "0.2",
+                              "--scheduler", cluster.address, "--out", str(tmp_path / "m")],
+                             capture_output=True, text=True, timeout=120)
+    finally:
+        cluster.close()
+    assert out.returncode == 2, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.startswith("error")]
+    assert len(lines) == 1 and "lacks pkg_common" in lines[0] and "Traceback" not in out.stderr
+    assert not (tmp_path / "m" / "points.jsonl").exists() or \
+        not (tmp_path / "m" / "points.jsonl").read_text()
