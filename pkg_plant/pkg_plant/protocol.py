@@ -51,6 +51,8 @@ class PlantRun:
         self._disturbances: dict[int, tuple] = {}  # lockstep: by stamp, t_n and t_n + dt
         self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
         self._at_limit_steps = 0  # consecutive steps with a drive at effort_limit
+        # command_delay: the commands in flight, oldest first (the first k steps act on zero)
+        self._in_flight = deque([ZERO3] * settings.delay_steps)
         timeout = settings.input_timeout
         self.watches = {topic: InputWatch(topic, timeout, settings.outage_limit)
                         for topic in (JOINT_COMMANDS, DISTURBANCE)
@@ -164,6 +166,9 @@ class PlantRun:
     def advance(self, drive, disturbance) -> Advance:
         """Integrate state n -> n+1 under the (saturated) drive, eq (2) via the stepper."""
         s = self.settings
+        if s.delay_steps:  # transport delay: step n acts on the answer to state n - k
+            self._in_flight.append(drive)
+            drive = self._in_flight.popleft()
         self.drive, clipped = saturate(drive, s.effort_limit)
         self.counts["saturated"] += clipped
         limit = s.effort_limit

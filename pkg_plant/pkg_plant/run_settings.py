@@ -24,6 +24,7 @@ STALE_ACTIONS = ("hold", "zero")
 # fails the run; in realtime an input silent this long is in an outage (DESIGN: Time).
 DEFAULT_COMMAND_TIMEOUT = {"lockstep": 5.0, "realtime": 0.05}  # [s]
 DT_MIN = 1.0e-6  # [s] a 1 MHz loop; below, stamps in ns lose the step's digits
+COMMAND_DELAY_MAX_STEPS = 100_000  # the commands held in flight, at most
 LUGRE_FIELDS = ("sigma0", "sigma1", "viscous", "coulomb", "stiction", "stribeck_velocity")
 
 
@@ -47,6 +48,8 @@ class RunSettings:
     max_position: float = 1.0e4  # |q| bound [rad | m]
     late_tolerance: float = 0.0005  # realtime: a period this late counts as late [s]
     fifo_priority: int = 0  # SCHED_FIFO priority of the node's threads, 1-99; 0 = default
+    command_delay: float = 0.0  # the command answering state n acts from step n + k on,
+    #                             k = command_delay / dt (transport delay, deterministic) [s]
 
     def validate(self) -> RunSettings:
         require_choice("sync", self.sync, SYNC_MODES)
@@ -70,12 +73,23 @@ class RunSettings:
         if not isinstance(self.min_subscribers, int) or self.min_subscribers < 0:
             raise ParameterError("min_subscribers", self.min_subscribers, "an integer >= 0")
         check_fifo_priority(self.fifo_priority)
+        require_nonnegative("command_delay", self.command_delay)
+        k = self.command_delay / self.dt
+        if abs(k - round(k)) > 1e-9 * max(1.0, k) or round(k) > COMMAND_DELAY_MAX_STEPS:
+            raise ParameterError("command_delay", self.command_delay, "must be a whole "
+                                 f"number of steps (dt={self.dt} s), at most "
+                                 f"{COMMAND_DELAY_MAX_STEPS}")
         return self
 
     @cached_property
     def input_timeout(self) -> float:
         """``command_timeout``, or the mode's default where it is 0 [s]."""
         return self.command_timeout or DEFAULT_COMMAND_TIMEOUT.get(self.sync, 5.0)
+
+    @cached_property
+    def delay_steps(self) -> int:
+        """k: the steps between a command's state and the step it first acts on."""
+        return round(self.command_delay / self.dt)
 
     @cached_property  # read every step; the settings are frozen
     def dt_ns(self) -> int:
