@@ -128,10 +128,14 @@ def check_cost(path: Path, repeat: int = 5) -> tuple[float, float]:
     best of ``repeat``."""
     import zlib
 
-    from pkg_mcap.mcap_file import read_mcap
-    from pkg_mcap.reader import _chunk_bytes
+    from pkg_mcap.mcap_file import OP_CHUNK, _open_chunk, read_mcap
 
-    data, chunks = path.read_bytes(), _chunk_bytes(path)
+    data, chunks, pos = path.read_bytes(), [], 8
+    while pos + 9 <= len(data):  # every chunk's uncompressed records: what the CRCs cover
+        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], "little")
+        if opcode == OP_CHUNK:
+            chunks.append(_open_chunk(data[pos + 9:pos + 9 + length])[2])
+        pos += 9 + length
     read = min(_timed(lambda: read_mcap(path)) for _ in range(repeat))
     crcs = min(_timed(lambda: [zlib.crc32(c) for c in chunks] + [zlib.crc32(data)])
                for _ in range(repeat))

@@ -319,27 +319,24 @@ def export_csv(path, folder: Path, topics=None, log=print,
             log(f"{name}: {resent} re-sent message(s) dropped (the same stamp and bytes as an "
                 "earlier one: a state the plant sent again, or the answer to it)")
         target = folder / _csv_name(name)
-        if fmt == "parquet":
-            target = target.with_suffix(".parquet")
-            try:
-                header, table = export.table(bag, name, keep=_keep_set(rows))
-            except Exception as err:  # noqa: BLE001 (a schema the decoder cannot read)
-                log(f"skipped {name}: cannot decode {kind} from its schema ({err})")
-                continue
-            export.write_parquet(target, header, table)
-        elif kind == JOINT_STATE:
+        if fmt == "csv" and kind == JOINT_STATE:  # the lab's own CSV form
             header, table = _joint_state_rows(name, rows)
             _write(target, header, table)
-        elif kind == "rosgraph_msgs/msg/Clock":
-            header, table = ["t", "clock"], [[_seconds(stamp_ns(m[2]))] * 2 for m in rows]
+        elif fmt == "csv" and kind == "rosgraph_msgs/msg/Clock":
+            header, table = ["t", "clock"], [[export.seconds(stamp_ns(m[2]))] * 2
+                                             for m in rows]
             _write(target, header, table)
-        else:  # any other type, decoded from the schema in the bag
+        else:  # Parquet, or any other type in CSV: decoded from the schema in the bag
             try:
                 header, table = export.table(bag, name, keep=_keep_set(rows))
             except Exception as err:  # noqa: BLE001 (a schema the decoder cannot read)
                 log(f"skipped {name}: cannot decode {kind} from its schema ({err})")
                 continue
-            export.write_csv(target, header, table)
+            if fmt == "parquet":
+                target = target.with_suffix(".parquet")
+                export.write_parquet(target, header, table)
+            else:
+                export.write_csv(target, header, table)
         written.append(target)
         log(f"{target}: {len(table)} rows")
     return written
@@ -368,11 +365,6 @@ def _first_copies(rows: list) -> tuple[list, int]:
     return out, len(rows) - len(out)
 
 
-def _seconds(ns: int) -> str:
-    sign, ns = ("-", -ns) if ns < 0 else ("", ns)
-    return f"{sign}{ns // 1_000_000_000}.{ns % 1_000_000_000:09d}"
-
-
 def _joint_state_rows(topic: str, rows: list):
     decoded = []
     for _, log_time, data, _, _ in rows:
@@ -394,7 +386,7 @@ def _joint_state_rows(topic: str, rows: list):
     table = []
     for stamp, names, arrays in decoded:
         index = {joint: i for i, joint in enumerate(names)}
-        row = [_seconds(stamp)]
+        row = [export.seconds(stamp)]
         for joint, k, _ in columns:
             i = index.get(joint)
             values = arrays[k]

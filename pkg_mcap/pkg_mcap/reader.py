@@ -217,16 +217,3 @@ def read_raw(path, topics=None) -> tuple[list[RawMessage], bool]:
            for topic, type_name, channel, m in contents.messages(topics)]
     out.sort(key=lambda m: m.log_time)
     return out, bool(contents.truncated or contents.damage)
-
-
-def _chunk_bytes(path) -> list[bytes]:
-    """Every chunk's uncompressed records (for the benchmark of the CRC checks)."""
-    from .mcap_file import OP_CHUNK, _open_chunk, read_mcap  # noqa: F401
-
-    data, out, pos = Path(path).read_bytes(), [], len(MCAP_MAGIC)
-    while pos + 9 <= len(data):
-        opcode, length = int(data[pos]), int.from_bytes(data[pos + 1:pos + 9], "little")
-        if opcode == OP_CHUNK:
-            out.append(_open_chunk(data[pos + 9:pos + 9 + length])[2])
-        pos += 9 + length
-    return out

@@ -152,6 +152,8 @@ class RecorderNode(Node):
         self._discovery = self.create_timer(v["discovery_period"], self._discover, clock=wall)
         self._write_timers = [self.create_timer(v["flush_period"], self._flush, clock=wall),
                         self.create_timer(v["drain_period"], self._drain_safely, clock=wall)]
+        if self._max_publishers:  # four times a second, not every drain (every 2 ms in realtime)
+            self.create_timer(0.25, self._check_publishers, clock=wall)
         self._discover()
         self.batch_scheduling = v["batch_scheduling"]
         self.get_logger().info(f"recorder: writing {self.bag.folder}")
@@ -250,8 +252,6 @@ class RecorderNode(Node):
     def drain(self) -> int:
         """Take what the middleware holds for us (every drain_period, and at shutdown);
         returns how many were taken."""
-        if self._max_publishers:
-            self._check_publishers()
         return sum(self._take_all(t, s) for t, s in self.subscriptions_by_topic.items())
 
     def _check_publishers(self) -> None:
@@ -308,6 +308,8 @@ class RecorderNode(Node):
         if self._write_error is not None:
             return  # said at once; closing would only fail again
         started = time.monotonic()
+        if self._max_publishers:
+            self._check_publishers()  # a publisher that came after the last check
         try:
             drained = self.drain()
             meta = self.bag.close()

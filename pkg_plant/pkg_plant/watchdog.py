@@ -80,7 +80,3 @@ class InputWatch:
             self.longest_s = max(self.longest_s, silence_s)
             return OutageEvent("end", self.topic, silence_s, self.last_stamp_ns, sim_time_s)
         return None
-
-    @property
-    def stale(self) -> bool:
-        return self.in_outage
