@@ -4,6 +4,7 @@ ROS_DOMAIN_ID with localhost discovery.
 
     python -m pkg_bringup.experiment --scenario NAME --law LAW [--sync lockstep|realtime]
                                      [--duration S] [--out DIR] [--domain N] [--compose]
+                                     [--hosts SPEC] [--print-commands]
                                      [--param NODE:NAME:=VALUE ...]
 
 Every argument and parameter is checked before anything starts (:mod:`pkg_bringup.checks`).
@@ -12,6 +13,10 @@ controller and disturbance are then stopped with SIGINT (they wait until the rec
 acknowledged their messages), and the recorder last. A node that fails ends the run with its
 name and the tail of its log; Ctrl-C, SIGTERM and SIGHUP stop everything and keep the bag
 readable. A run that fails at start-up (a node refusing its parameters) leaves no folder.
+
+``--hosts SPEC`` spreads the nodes over network namespaces joined by veth links (hosts on one
+machine, :mod:`pkg_common.hosts`; root), talking UDP alone (:mod:`pkg_bringup.placement`).
+``--print-commands`` prints what to type on each real machine instead of running.
 """
 
 from __future__ import annotations
@@ -36,10 +41,12 @@ from pkg_common.domains import (
     participants,
     stale_ports_warning,
 )
+from pkg_common.hosts import Host, HostNetwork, HostsError
 from pkg_common.names import GRAPH_TOPICS
 from pkg_common.scripts import script_name
 
 from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
+from .placement import HOSTS_ENVIRONMENT, host_commands, placement
 from .verdict import Verdict, judge
 
 EXIT_BAD_PARAMETER = 2
@@ -66,11 +73,14 @@ class Node:
     log: Path
     proc: subprocess.Popen | None = None
     interrupted: bool = False  # SIGINT sent: a second one would kill it mid-shutdown
+    host: Host | None = None  # None: this machine's own network
 
     def start(self, env) -> None:
+        argv = [sys.executable, "-m", *self.args]
         with open(self.log, "w") as handle:  # the child keeps its own descriptor
             self.proc = subprocess.Popen(
-                [sys.executable, "-m", *self.args], stdout=handle, stderr=subprocess.STDOUT,
+                self.host.command(argv) if self.host else argv,
+                stdout=handle, stderr=subprocess.STDOUT,
                 env=env, start_new_session=True,  # Ctrl-C reaches us, not them
                 preexec_fn=_die_with_parent)
 
@@ -163,17 +173,43 @@ def build_nodes(commands: dict, logs: Path, compose: bool) -> list[Node]:
 
 def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: float = 20.0,
                    out: Path = Path("runs/run"), domain: int | None = None,
-                   extra: dict | None = None, log=print, compose: bool = False) -> RunResult:
+                   extra: dict | None = None, log=print, compose: bool = False,
+                   hosts: str | None = None) -> RunResult:
+    """One run; ``hosts`` a placement SPEC (:func:`pkg_bringup.placement.placement`)."""
     out = Path(out)
     if compose and sync == "realtime":
         raise ExperimentError("experiment", "--compose runs every node on one executor, which "
                               "cannot keep a 1 kHz realtime loop (23 % of periods late): "
                               "realtime runs use separate processes; drop --compose")
+    if compose and hosts:
+        raise ExperimentError("experiment", "--compose puts every node in one process, which "
+                              "cannot be spread over --hosts; drop one of them")
     commands = build_commands(scenario, law, sync, duration, out, extra)  # checks everything
+    groups = placement(hosts, list(commands)) if hosts else []
     lock = claim_domain(domain)
     try:
-        return _run_locked(scenario, law, sync, duration, out, lock.domain, commands, log,
-                           compose)
+        if not groups:
+            return _run_locked(scenario, law, sync, duration, out, lock.domain, commands, log,
+                               compose)
+        try:
+            network = HostNetwork(len(groups)).__enter__()
+        except HostsError as err:
+            raise ExperimentError("experiment", f"--hosts: {err}") from None
+        try:
+            where = {name: host for host, group in zip(network.hosts, groups)
+                     for name in group}
+            log("experiment: hosts: " + "; ".join(
+                f"{host.address} ({', '.join(group)})"
+                for host, group in zip(network.hosts, groups)) + ", UDP only")
+            result = _run_locked(scenario, law, sync, duration, out, lock.domain, commands,
+                                 log, compose, where)
+            if (out / "logs").is_dir():  # what crossed each host's wire
+                (out / "logs" / "hosts.json").write_text(json.dumps(
+                    [{"address": host.address, "nodes": group, "eth0": host.traffic()}
+                     for host, group in zip(network.hosts, groups)], indent=1))
+            return result
+        finally:
+            network.close()
     finally:
         lock.release()
 
@@ -202,7 +238,8 @@ def claim_domain(domain: int | None) -> DomainLock:
     return lock
 
 
-def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compose):
+def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compose,
+                where=None):
     created = prepare_out(out)
     logs = out / "logs"
     try:
@@ -218,6 +255,10 @@ def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compo
     env = {**os.environ, "ROS_DOMAIN_ID": str(domain), "PYTHONUNBUFFERED": "1",
            "ROS_AUTOMATIC_DISCOVERY_RANGE": os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE",
                                                            "LOCALHOST")}
+    if where:
+        env |= HOSTS_ENVIRONMENT
+        for node in nodes:
+            node.host = where[node.name]
     log(f"experiment: {scenario} / {law} / {sync}, {duration} s, "
         f"{'composed' if compose else 'processes'}, ROS_DOMAIN_ID={domain}, out {out}")
     if warning := stale_ports_warning(domain):
@@ -302,6 +343,12 @@ def parse_args(argv):
     parser.add_argument("--domain", type=int, default=None)
     parser.add_argument("--compose", action="store_true",
                         help="run the nodes in one process on one executor")
+    parser.add_argument("--hosts", metavar="SPEC", default=None,
+                        help="spread the nodes over network namespaces (root): a count 1-4 "
+                        "or e.g. plant+recorder,controller,disturbance")
+    parser.add_argument("--print-commands", action="store_true",
+                        help="print each machine's commands for the --hosts placement (default "
+                        "3) and exit")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="override one node's parameter, e.g. controller:fpt_svd.K:=10.0")
     return parser.parse_args(argv)
@@ -324,9 +371,16 @@ def main(argv=None) -> int:
     preload.start()
     try:
         extra = parse_overrides(args.param)
+        if args.print_commands:
+            commands = build_commands(args.scenario, args.law, args.sync, args.duration, out,
+                                      extra)
+            domain = args.domain or int(os.environ.get("ROS_DOMAIN_ID") or 0) or 42
+            print(host_commands(commands, placement(args.hosts or "3", list(commands)),
+                                domain))
+            return 0
         result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
                                 args.domain, extra, log=lambda m: print(m, file=sys.stderr),
-                                compose=args.compose)
+                                compose=args.compose, hosts=args.hosts)
     except ExperimentError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_PARAMETER
