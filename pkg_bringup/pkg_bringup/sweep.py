@@ -111,12 +111,25 @@ def _adjuster(point: dict):
 
 
 def _extra(point: dict) -> dict:
+    """The varied parameters by node, each of its parameter's type: a switch takes 0 (off)
+    and 1 (on), an integer whole values."""
+    from .checks import _nodes
+
+    defaults = {node: make() for node, (make, _) in _nodes().items()}
     extra: dict = {}
     for name, value in point.items():
         if name in KNOBS:
             continue
         node, _, param = name.partition(":")
-        extra.setdefault(node, {})[param] = float(value)
+        value, default = float(value), defaults.get(node, {}).get(param)
+        if isinstance(default, bool):
+            if value not in (0.0, 1.0):
+                raise ExperimentError("sweep", f"--vary {name}: a switch takes 0 (off) and 1 "
+                                      f"(on), not {value:g}")
+            value = value == 1.0
+        elif isinstance(default, int) and value.is_integer():
+            value = int(value)
+        extra.setdefault(node, {})[param] = value
     return extra
 
 
@@ -154,7 +167,8 @@ def run_point(spec: Spec, law: str, point: dict, values: dict | None = None) -> 
     result = run_closed_loop(PlantStepper(plant_config),
                              make_law(configure_controller(controller)), initial,
                              settings.duration, settings.dt, disturbance,
-                             effort_limit=controller["effort_limit"], settings=settings)
+                             effort_limit=controller["effort_limit"], settings=settings,
+                             observe_applied=controller["observe_applied"])
     return metrics_row(result, spec, metrics.settled_start(result.t, spec.settle))
 
 

@@ -42,12 +42,14 @@ class LoopResult:
 def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: float,
                     dt: float = 0.001, disturbance: Callable[[float], tuple] | None = None,
                     effort_limit: float = 1.0e5, progress: Callable[[int, int], None] | None
-                    = None, settings: RunSettings | None = None) -> LoopResult:
+                    = None, settings: RunSettings | None = None,
+                    observe_applied: bool = True) -> LoopResult:
     """``settings``: the plant's run settings (bounds, its own effort limit); by default
-    those of a plant node with this ``dt`` and ``duration``."""
+    those of a plant node with this ``dt`` and ``duration``. ``observe_applied``: the
+    controller's parameter of that name (:class:`LawRunner`)."""
     settings = settings or RunSettings(duration=duration, dt=dt, effort_limit=effort_limit)
     plant = PlantRun(stepper, settings.validate(), initial)
-    runner = LawRunner(law, effort_limit, dt)
+    runner = LawRunner(law, effort_limit, dt, observe_applied)
     steps = round(duration / dt)
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")

@@ -29,17 +29,26 @@ class Answer(NamedTuple):  # a NamedTuple: built every step, cheaper than a froz
 
 
 class LawRunner:
-    def __init__(self, law, effort_limit: float = 1.0e5, nominal_dt: float = 0.001):
+    """``observe_applied``: hand the law the drive the plant applied (its ``observe_applied``,
+    where it has one) before each update; off, the law sees only its own commands."""
+
+    def __init__(self, law, effort_limit: float = 1.0e5, nominal_dt: float = 0.001,
+                 observe_applied: bool = True):
         self.law, self.effort_limit, self.nominal_dt = law, effort_limit, nominal_dt
-        self._observe = getattr(law, "observe_applied", None)
-        self._pending = None  # (law, effort_limit, nominal_dt), taken at the next state
+        self.observe_applied = observe_applied
+        self._observe = self._observer(law)
+        self._pending = None  # (law, effort_limit, nominal_dt, observe), taken at the next state
         self._needs_reset = True
         self.last: Answer | None = None
         self.counts = {"answered": 0, "repeated": 0, "out_of_region": 0}
 
-    def replace(self, law, effort_limit: float, nominal_dt: float) -> None:
+    def _observer(self, law):
+        return getattr(law, "observe_applied", None) if self.observe_applied else None
+
+    def replace(self, law, effort_limit: float, nominal_dt: float,
+                observe_applied: bool = True) -> None:
         """Switch to ``law`` (and limits) at the next state, restarted from it."""
-        self._pending = (law, effort_limit, nominal_dt)
+        self._pending = (law, effort_limit, nominal_dt, observe_applied)
 
     def answer(self, stamp_ns: int, q, qd, applied=None) -> Answer:
         last = self.last
@@ -50,8 +59,9 @@ class LawRunner:
         notes = ()
         if self._pending is not None:
             old = self.law.name
-            (self.law, self.effort_limit, self.nominal_dt), self._pending = self._pending, None
-            self._observe = getattr(self.law, "observe_applied", None)
+            (self.law, self.effort_limit, self.nominal_dt, self.observe_applied), \
+                self._pending = self._pending, None
+            self._observe = self._observer(self.law)
             self._needs_reset = True
             notes += (("info", f"controller: {old} -> {self.law.name} at t={t:.3f} s"),)
         dt = self.nominal_dt

@@ -176,8 +176,11 @@ def defaults() -> dict:
     """The controller node's parameters and their defaults."""
     # max_error [rad | m]: a tracking error |q - q^N| beyond it on any axle fails the run
     # (0 = no check); the sweeps call a point diverged at the same 1 rad.
+    # observe_applied: the law hears the drive the plant applied (FPT/SVD, RFPT continue their
+    # iteration from it: a held, clipped or delayed command); false, its own commands only.
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
-              "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": ""}
+              "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": "",
+              "observe_applied": True}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():

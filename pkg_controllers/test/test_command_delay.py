@@ -31,10 +31,24 @@ def by_hand(k: int) -> np.ndarray:
     return np.array(q)
 
 
-def loop(delay: float):
+def law_alone(k: int) -> np.ndarray:
+    """As ``by_hand``, with the law's own update and nothing else: it never hears the drive
+    that acted (what ``observe_applied:=false`` means)."""
+    stepper, fpt = PlantStepper(PlantConfig(friction_enabled=True)), law()
+    state, answers, q = PlantState.make((0.6, -0.4, 0.0)), [], []
+    fpt.reset(0.0, state.q, state.qd)
+    for n in range(STEPS):
+        q.append(state.q)
+        answers.append(fpt.update(n * 1_000_000 / 1e9, DT, state.q, state.qd).effort)  # t_n
+        state = stepper.step(state, answers[n - k] if n >= k else ZERO3, ZERO3, DT).state
+    return np.array(q)
+
+
+def loop(delay: float, observe_applied: bool = True):
     settings = RunSettings(duration=STEPS * DT, dt=DT, command_delay=delay)
     return run_closed_loop(PlantStepper(PlantConfig(friction_enabled=True)), law(),
-                           PlantState.make((0.6, -0.4, 0.0)), STEPS * DT, settings=settings)
+                           PlantState.make((0.6, -0.4, 0.0)), STEPS * DT, settings=settings,
+                           observe_applied=observe_applied)
 
 
 @pytest.mark.parametrize("k", [0, 1, 7])
@@ -44,6 +58,16 @@ def test_k_steps_of_delay_equal_a_plant_applying_command_n_minus_k(k):
     if k:
         assert not np.array_equal(result.q, loop(0.0).q)  # the delay changes the run
         assert np.all(result.effort[:k] == 0.0)  # the drive applied before the first arrives
+
+
+@pytest.mark.parametrize("k", [0, 3])
+def test_observe_applied_off_leaves_the_law_to_its_own_commands(k):
+    off = loop(k * DT, observe_applied=False)
+    assert np.array_equal(off.q, law_alone(k))
+    if k:  # FPT/SVD hears the delayed drive and continues from it: another run
+        assert not np.array_equal(off.q, loop(k * DT).q)
+    else:  # in lockstep without delay the drive that acted is the law's own command
+        assert np.array_equal(off.q, loop(0.0).q)
 
 
 def test_a_delay_that_is_not_a_whole_number_of_steps_is_refused():
@@ -56,11 +80,27 @@ def test_a_delay_that_is_not_a_whole_number_of_steps_is_refused():
 def test_the_delay_is_a_sweep_knob_on_the_local_cluster(tmp_path):
     from pkg_bringup.sweep import Axis, Spec, run_sweep
 
-    spec = Spec(("fpt_svd",), (Axis.parse("plant:command_delay=0:0.004:3"),), "friction",
+    spec = Spec(("fpt_svd",), (Axis.parse("plant:command_delay=0:0.004:3"),
+                               Axis.parse("controller:observe_applied=0:1:2")), "friction",
                 0.4, 0.2, 1.0)
     rows = run_sweep(spec, tmp_path, workers=1, log=lambda m: None)
-    assert [row["plant:command_delay"] for row in rows] == [0.0, 0.002, 0.004]
-    assert len({row["rms_1"] for row in rows}) == 3  # each delay its own error
+    assert [(row["plant:command_delay"], row["controller:observe_applied"]) for row in rows] \
+        == [(0.0, 0.0), (0.0, 1.0), (0.002, 0.0), (0.002, 1.0), (0.004, 0.0), (0.004, 1.0)]
+    rms = [row["rms_1"] for row in rows]
+    assert rms[0] == rms[1]  # no delay: the drive heard is the law's own command
+    assert len(set(rms[1:])) == 5  # each delay and each rule its own error
+
+
+def test_a_switch_is_varied_as_0_and_1_only(tmp_path):
+    from pkg_bringup.checks import ExperimentError
+    from pkg_bringup.sweep import Axis, Spec, point_values
+
+    spec = Spec(("fpt_svd",), (Axis.parse("controller:observe_applied=0:2:3"),), "friction",
+                0.4, 0.2, 1.0)
+    assert point_values(spec, "fpt_svd", {"controller:observe_applied": 0.0})[
+        "controller"]["observe_applied"] is False
+    with pytest.raises(ExperimentError, match="a switch takes 0 .off. and 1 .on., not 2"):
+        point_values(spec, "fpt_svd", {"controller:observe_applied": 2.0})
 
 
 def test_the_lockstep_graph_with_a_delay_equals_the_in_process_loop(ros_context, tmp_path):
