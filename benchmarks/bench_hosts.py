@@ -63,11 +63,15 @@ def experiment(scenario: str, sync: str, hosts: str | None) -> dict:
                 "--law", "fpt_svd", "--sync", sync, "--duration", "10", "--out", str(out)]
         proc = subprocess.run(args + (["--hosts", hosts] if hosts else []), env=env(),
                               capture_output=True, text=True, timeout=600)
-        if proc.returncode != 0:
+        found = re.search(r"experiment: (ok|degraded|failed)", proc.stderr)
+        status_file = out / "logs" / "plant.status.json"
+        if found is None or not status_file.exists():  # a realtime run that fails is a figure
             raise RuntimeError(proc.stderr[-2000:])
-        verdict = re.search(r"experiment: (ok|degraded)", proc.stderr).group(1)
+        verdict = found.group(1)
         log = (out / "logs" / "plant.log").read_text()
-        status = json.loads((out / "logs" / "plant.status.json").read_text())
+        status = json.loads(status_file.read_text())
+    if sync == "lockstep" and verdict != "ok":
+        raise RuntimeError(f"a lockstep run was {verdict}: {proc.stderr[-2000:]}")
     speed = float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
     return {"speed": speed, "verdict": verdict, **status.get("realtime", {})}
 

@@ -205,7 +205,8 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
                                  log, compose, where)
             if (out / "logs").is_dir():  # what crossed each host's wire
                 (out / "logs" / "hosts.json").write_text(json.dumps(
-                    [{"address": host.address, "nodes": group, "eth0": host.traffic()}
+                    [{"address": host.address, "nodes": group, "eth0": host.traffic(),
+                      "udp": host.udp()}
                      for host, group in zip(network.hosts, groups)], indent=1))
             return result
         finally:

@@ -388,6 +388,15 @@ def write_csv(rows: list, spec: Spec, path: Path) -> None:
             writer.writerow([_text(row.get(h)) for h in header])
 
 
+def _mark(text: str) -> tuple[float, str]:
+    x, sep, label = text.partition("=")
+    try:
+        return float(x), label if sep else x
+    except ValueError:
+        raise ExperimentError("sweep", f"--mark {text!r}: expected X=LABEL, X a number") \
+            from None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(
         prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
@@ -403,6 +412,8 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=0, help="LocalCluster workers "
                         "(default: one per core)")
     parser.add_argument("--out", type=Path, default=Path("runs/sweep"))
+    parser.add_argument("--mark", action="append", default=[], metavar="X=LABEL",
+                        help="a dashed line at X on the curves (e.g. a delay measured)")
     args = parser.parse_args(argv)
     try:
         if args.scenario not in scenarios():
@@ -418,6 +429,7 @@ def main(argv=None) -> int:
         names = [a.name for a in spec.axes]
         if len(set(names)) != len(names):
             raise ExperimentError("sweep", "a parameter is varied twice")
+        marks = [_mark(text) for text in args.mark]
         rows = run_sweep(spec, args.out, args.scheduler, args.workers,
                          log=lambda m: print(m, flush=True))
     except ExperimentError as err:
@@ -433,7 +445,7 @@ def main(argv=None) -> int:
     from .sweep_report import write_report
 
     report = write_report(rows, spec, args.out, " ".join(["scripts/sweep.sh", *sys.argv[1:]])
-                          if argv is None else " ".join(["scripts/sweep.sh", *argv]))
+                          if argv is None else " ".join(["scripts/sweep.sh", *argv]), marks)
     print(f"sweep: {len(rows)} points; {args.out}/results.csv; report {report}")
     return 0
 

@@ -46,11 +46,47 @@ def _heatmap(ax, table, xs, ys, x_name, y_name, title, log=True, label="settled 
     plt.colorbar(image, ax=ax, label=label)
 
 
-def maps(rows, spec, out: Path) -> list[Path]:
+SHORT_AXIS = 3  # a second axis of at most this many values (a switch) is drawn as curves
+
+
+def curves(rows, spec, long, short, path: Path, marks=()) -> Path:
+    """Every law's settled error along ``long``, one line per value of ``short``, on one log
+    axis; a diverged point is a × at the top of the axis, ``marks`` (x, label) dashed lines."""
+    fig, ax = plt.subplots(figsize=(9, 4.5), layout="constrained")
+    finite = [r[METRIC] for r in rows if not r["diverged"] and r[METRIC] > 0]
+    top = max(finite) * 3 if finite else 1.0
+    for law, colour in zip(spec.laws, plt.rcParams["axes.prop_cycle"].by_key()["color"]):
+        for value, style in zip(short.values, (":", "-", "--")):
+            mine = sorted((r for r in rows if r["law"] == law and r[short.name] == value),
+                          key=lambda r: r[long.name])
+            xs = [r[long.name] for r in mine]
+            ax.semilogy(xs, [np.nan if r["diverged"] else r[METRIC] for r in mine], style,
+                        marker="o", ms=3, color=colour, label=f"{law}, {short.name}={value:g}")
+            gone = [x for x, r in zip(xs, mine) if r["diverged"]]
+            ax.plot(gone, [top] * len(gone), "x", color=colour, ms=8)
+    for x, label in marks:
+        ax.axvline(x, color="grey", ls="--", lw=1)
+        ax.annotate(label, (x, top), xytext=(3, -4), textcoords="offset points",
+                    fontsize=8, color="dimgrey", rotation=90, va="top")
+    ax.set_xlabel(long.name)
+    ax.set_ylabel(f"settled RMS e1 [rad], t ≥ {spec.settle} s (× diverged)")
+    ax.set_title(f"{spec.scenario}, {spec.duration:g} s runs", fontsize=10)
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def maps(rows, spec, out: Path, marks=()) -> list[Path]:
     figures = out / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     made = []
     axes = list(spec.axes)
+    if len(axes) == 2 and min(len(a.values) for a in axes) <= SHORT_AXIS:
+        short, long = sorted(axes, key=lambda a: len(a.values))
+        made.append(curves(rows, spec, long, short, figures / (
+            f"curves-{long.name.replace(':', '_')}-{short.name.replace(':', '_')}.png"), marks))
     for law in spec.laws:
         if len(axes) == 1:
             a = axes[0]
@@ -94,8 +130,8 @@ def maps(rows, spec, out: Path) -> list[Path]:
     return made
 
 
-def write_report(rows, spec, out: Path, command: str) -> Path:
-    figures = maps(rows, spec, out)
+def write_report(rows, spec, out: Path, command: str, marks=()) -> Path:
+    figures = maps(rows, spec, out, marks)
     lines = [f"# Robustness map: {spec.scenario}", "", f"`{command}`", "",
              f"{len(rows)} points, {spec.duration} s each; settled window t ≥ {spec.settle} s; "
              f"a point whose |e| exceeds {spec.max_error} (or that leaves the plant's bounds) "

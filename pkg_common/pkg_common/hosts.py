@@ -66,6 +66,16 @@ class Host:
             "stats64"]
 
 
+    def udp(self) -> dict:
+        """This host's UDP counters (/proc/net/snmp, per namespace): InDatagrams, RcvbufErrors
+        (datagrams dropped because a socket's buffer was full), ..."""
+        text = subprocess.run(self.command(["cat", "/proc/net/snmp"]), capture_output=True,
+                              text=True, timeout=20).stdout
+        names, values = [line.split()[1:] for line in text.splitlines()
+                         if line.startswith("Udp:")][:2]
+        return dict(zip(names, map(int, values)))
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)

@@ -84,6 +84,8 @@ class PlantRun:
             held = self.command
             if self._too_old(stamp_ns) or (held is not None and stamp_ns < held[0]):
                 self.counts["stale"] += 1  # older than command_timeout, or overtaken
+                if self._too_old(stamp_ns):
+                    self.watches[JOINT_COMMANDS].arrived_too_old(stamp_ns)
                 return None
             self.command = (stamp_ns, effort)
             self.watches[JOINT_COMMANDS].heard(now_ns, stamp_ns)
@@ -102,6 +104,7 @@ class PlantRun:
             if reason is not None:
                 return reason
             if self._too_old(stamp_ns):
+                self.watches[DISTURBANCE].arrived_too_old(stamp_ns)
                 return None
             self.disturbance = effort
             self.watches[DISTURBANCE].heard(now_ns, stamp_ns)

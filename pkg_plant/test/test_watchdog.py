@@ -35,6 +35,31 @@ def test_an_outage_starts_after_the_timeout_ends_with_its_length_and_is_fatal_pa
         fatal.describe(0.05, 0.5)
 
 
+def test_commands_that_arrive_too_old_are_an_outage_that_says_the_sender_lags():
+    """A controller 200 ms behind: from t = 0.2 s its answers (to the state 200 ms earlier)
+    keep arriving, none is usable. The failure says how many came and how far behind, not
+    merely that the input fell silent."""
+    run = realtime_run()
+    run.start_watches(0)
+    events, sent = [], 0
+    for n in range(1000):  # the plant at t_n = n ms
+        if n >= 200:
+            run.offer_command((n - 200) * MS, HOLD, now_ns=n * MS)
+            sent += 1
+        _, _, found = run.realtime_inputs(now_ns=n * MS)
+        events += found
+        if any(e.kind == "fatal" for e in found):
+            break
+        run.advance(ZERO3, ZERO3)
+    start, fatal = events
+    assert start.kind == "start" and start.too_old == 0  # at 51 ms nothing had come at all
+    assert "arrived meanwhile" not in start.describe(0.05, 0.5)
+    assert fatal.kind == "fatal" and fatal.too_old == sent and sent > 250
+    assert fatal.newest_too_old_ns == (n - 200) * MS
+    text = fatal.describe(0.05, 0.5)
+    assert f"{sent} arrived meanwhile, each too old to use" in text and "200 ms behind" in text
+
+
 def test_hold_keeps_the_last_command_in_an_outage_zero_drops_it_and_a_disturbance_is_dropped():
     for action, expected in (("hold", HOLD), ("zero", ZERO3)):
         run = realtime_run(stale_action=action, use_disturbance=True)
