@@ -377,7 +377,7 @@ def main(argv=None) -> int:
                                       extra)
             domain = args.domain or int(os.environ.get("ROS_DOMAIN_ID") or 0) or 42
             print(host_commands(commands, placement(args.hosts or "3", list(commands)),
-                                domain))
+                                domain, Path(__file__).resolve().parents[2]))
             return 0
         result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
                                 args.domain, extra, log=lambda m: print(m, file=sys.stderr),

@@ -10,6 +10,7 @@ written where the simulation runs, and only the control loop crosses the wire.
 from __future__ import annotations
 
 import shlex
+from pathlib import Path
 
 from .checks import ExperimentError
 
@@ -48,14 +49,30 @@ def placement(spec: str, nodes: list[str]) -> list[list[str]]:
     return [kept for host in hosts if (kept := [n for n in host if n in nodes])]
 
 
-def host_commands(commands: dict, hosts: list[list[str]], domain: int) -> str:
-    """What to type on each real machine (every one with the packages installed and
-    ``source scripts/setup_env.sh`` done), the plant's machine last. Only the discovery range
-    is set: between the processes of one real machine, shared memory is right."""
-    lines = []
+def host_commands(commands: dict, hosts: list[list[str]], domain: int, root: Path) -> str:
+    """What to type on each real machine, from the checkout's root (``root``) with the
+    packages installed and ``source scripts/setup_env.sh`` done: the plant's machine last,
+    the plant in the foreground (it ends the run). Only the discovery range is set: between
+    the processes of one real machine, shared memory is right. The status files are
+    run_experiment's own and left out."""
     variables = f"ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
-    for i, host in enumerate(hosts, 1):
+
+    def line(name: str) -> str:
+        args, kept = commands[name], []
+        for i, arg in enumerate(args):
+            if arg.startswith("status_file:=") or (
+                    arg == "-p" and args[i + 1].startswith("status_file:=")):
+                continue
+            path = Path(arg).resolve() if Path(arg).is_absolute() else None
+            kept.append(str(path.relative_to(root)) if path and path.is_relative_to(root)
+                        else arg)  # the scenario file, from the checkout
+        return f"{variables} python -m {shlex.join(kept)}" + ("" if name == "plant" else " &")
+
+    lines = []
+    ordered = sorted(enumerate(hosts, 1), key=lambda item: "plant" in item[1])
+    for i, host in ordered:
         lines.append(f"# machine {i}: {', '.join(host)}")
-        for name in sorted(host, key=lambda n: n == "plant"):
-            lines.append(f"{variables} python -m {shlex.join(commands[name])} &")
+        lines += [line(name) for name in sorted(host, key=lambda n: n == "plant")]
+    lines.append("# when the plant has finished, on each machine: kill -INT %1 (each node waits "
+                 "until the recorder has its messages), the recorder last")
     return "\n".join(lines)

@@ -12,6 +12,7 @@ import pytest
 from mcap.reader import make_reader
 from pkg_common.domains import shm_ports
 from pkg_common.hosts import HostNetwork, ours, require_netns
+from rostest_util import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 PROBE = Path(__file__).with_name("graph_probe.py")
@@ -148,3 +149,58 @@ def test_hosts_without_ip_fail_with_what_they_need(tmp_path):
     assert done.returncode == 2, done.stderr
     assert "iproute2" in done.stderr and "ip netns" in done.stderr, done.stderr
     assert not (tmp_path / "run").exists()
+
+
+def test_the_commands_printed_for_real_machines_run_the_graph_across_hosts(ros_domain,
+                                                                           tmp_path):
+    """``--print-commands``, each machine's lines typed into a shell on that host."""
+    import signal
+
+    printed = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--scenario",
+         "friction_disturbance", "--law", "fpt_svd", "--duration", "1", "--domain",
+         str(ros_domain), "--out", str(tmp_path / "bag"), "--print-commands"],
+        capture_output=True, text=True, timeout=60)
+    assert printed.returncode == 0, printed.stderr
+    blocks = {}
+    for line in printed.stdout.splitlines():
+        if line.startswith("# machine "):
+            current = blocks.setdefault(int(line.split()[2].rstrip(":")), [])
+        elif not line.startswith("#"):
+            current.append(line)
+    assert sorted(blocks) == [1, 2, 3] and "plant_node" in blocks[1][-1]
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                        "FASTRTPS_DEFAULT_PROFILES_FILE")}
+    env["PATH"] = f"{Path(sys.executable).parent}:{env['PATH']}"
+    with HostNetwork(3, label="typed") as net:
+        def shell(i, then=""):
+            with open(tmp_path / f"machine{i}.log", "w") as log:  # not a pipe: the
+                return subprocess.Popen(net.hosts[i - 1].command(  # background nodes hold it
+                    ["bash", "-c", "\n".join(blocks[i]) + then]), cwd=ROOT, env=env,
+                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        sessions = [shell(2, "\nwait"), shell(3, "\nwait")]
+        sessions.append(shell(1))  # the recorder in the background, the plant in front
+        try:
+            assert sessions[-1].wait(timeout=120) == 0, (tmp_path / "machine1.log").read_text()
+        finally:
+            for proc in sessions:  # kill -INT on each machine, the recorder last
+                try:
+                    os.killpg(proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    pass
+            for proc in sessions:
+                proc.wait(timeout=30)
+            wait_until(lambda: not any(_group_alive(p.pid) for p in sessions), 30,
+                       "every node stopped")
+    found = messages(tmp_path / "bag")
+    assert len(found["/joint_states"]) == 1000 and len(found["/disturbance"]) == 1001
+    assert "closed" in (tmp_path / "machine1.log").read_text()
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
