@@ -11,7 +11,7 @@ __lab_setup() {
   root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
   venv="$root/.venv"
   local packages=(pkg_common pkg_plant pkg_controllers pkg_disturbance pkg_mcap pkg_analysis
-                  pkg_bringup)
+                  pkg_bringup pkg_viz)
   py="${PYTHON:-python3.11}"
   command -v "$py" >/dev/null 2>&1 || py=python3
   if [ ! -x "$venv/bin/python" ]; then

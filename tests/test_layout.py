@@ -1,5 +1,5 @@
 """The layout of DESIGN: every package declares the lab packages it imports, the analysis
-never loads rclpy, and colcon builds all seven packages with the scenarios in share/."""
+never loads rclpy, and colcon builds all eight packages with the scenarios in share/."""
 
 import ast
 import os
@@ -13,7 +13,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
-            "pkg_analysis", "pkg_bringup")
+            "pkg_analysis", "pkg_bringup", "pkg_viz")
 
 
 def imported_modules(where: Path) -> set[str]:
@@ -72,7 +72,8 @@ def test_colcon_builds_all_packages_and_installs_the_scenarios(tmp_path):
     assert sorted(p.name for p in install.iterdir() if p.is_dir()) == sorted(PACKAGES)
     for pkg, exe in [("pkg_plant", "plant_node"), ("pkg_controllers", "controller_node"),
                      ("pkg_disturbance", "disturbance_node"), ("pkg_mcap", "recorder_node"),
-                     ("pkg_mcap", "replay_node"), ("pkg_common", "param_client")]:
+                     ("pkg_mcap", "replay_node"), ("pkg_common", "param_client"),
+                     ("pkg_viz", "live_view_node")]:
         assert (install / pkg / "lib" / pkg / exe).is_file(), f"{exe} missing: {proc.stdout}"
     # the scenarios are found through the package's share directory of the install space
     prefix = os.pathsep.join(str(install / p) for p in PACKAGES)
@@ -112,8 +113,7 @@ def test_python_started_in_the_repository_root_imports_the_real_packages():
     import sys
 
     root = Path(__file__).resolve().parents[1]
-    names = ("pkg_common", "pkg_plant", "pkg_controllers", "pkg_disturbance", "pkg_mcap",
-             "pkg_analysis", "pkg_bringup")
+    names = PACKAGES
     out = subprocess.run([sys.executable, "-c", "import importlib; print(*(importlib."
                           f"import_module(n).__file__ for n in {names!r}))"], cwd=root,
                          capture_output=True, text=True, timeout=60)

@@ -45,7 +45,7 @@ from pkg_common.hosts import Host, HostNetwork, HostsError
 from pkg_common.names import GRAPH_TOPICS
 from pkg_common.scripts import script_name
 
-from .checks import ExperimentError, check_run, parse_overrides, prepare_out, scenario_file
+from .checks import ExperimentError, node_values, parse_overrides, prepare_out, scenario_file
 from .placement import HOSTS_ENVIRONMENT, host_commands, placement
 from .verdict import Verdict, judge
 
@@ -131,10 +131,12 @@ REALTIME_DRAIN_PERIOD = 0.002  # [s] the recorder's drain period in realtime run
 
 
 def build_commands(scenario: str, law: str, sync: str, duration: float, out: Path,
-                   extra: dict | None = None) -> dict:
-    """node name -> [module, --ros-args ...], in start order (the plant last)."""
+                   extra: dict | None = None, view_port: int | None = None) -> dict:
+    """node name -> [module, --ros-args ...], in start order (the plant last); with
+    ``view_port``, the live view too (pkg_viz, on loopback at that port)."""
     params_file = scenario_file(scenario)
-    disturbed = bool(check_run(scenario, law, sync, duration, extra or {}))
+    values = node_values(scenario, law, sync, duration, extra or {})  # checks everything
+    disturbed = bool(values["plant"]["use_disturbance"])
     common = ["--ros-args", "--params-file", str(params_file)]
     extra = extra or {}
 
@@ -159,9 +161,14 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
     if disturbed:
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
+    if view_port is not None:  # not a subscriber the plant waits for: it subscribes lazily
+        commands["live_view"] = ["pkg_viz.live_view_node", "--ros-args",
+                                 *p("live_view", port=view_port, L1=values["plant"]["L1"],
+                                    L2=values["plant"]["L2"])]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
-                            min_subscribers=len(commands), status_file=status["plant"])]
+                            min_subscribers=len(set(commands) - {"live_view"}),
+                            status_file=status["plant"])]
     return commands
 
 
@@ -174,8 +181,9 @@ def build_nodes(commands: dict, logs: Path, compose: bool) -> list[Node]:
 def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: float = 20.0,
                    out: Path = Path("runs/run"), domain: int | None = None,
                    extra: dict | None = None, log=print, compose: bool = False,
-                   hosts: str | None = None) -> RunResult:
-    """One run; ``hosts`` a placement SPEC (:func:`pkg_bringup.placement.placement`)."""
+                   hosts: str | None = None, view_port: int | None = None) -> RunResult:
+    """One run; ``hosts`` a placement SPEC (:func:`pkg_bringup.placement.placement`);
+    ``view_port``: the live view in the graph, serving Foxglove on 127.0.0.1:PORT."""
     out = Path(out)
     if compose and sync == "realtime":
         raise ExperimentError("experiment", "--compose runs every node on one executor, which "
@@ -184,7 +192,14 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
     if compose and hosts:
         raise ExperimentError("experiment", "--compose puts every node in one process, which "
                               "cannot be spread over --hosts; drop one of them")
-    commands = build_commands(scenario, law, sync, duration, out, extra)  # checks everything
+    if hosts and view_port is not None:
+        raise ExperimentError("experiment", "--view serves on loopback, which no other host "
+                              "reaches; start live_view_node by hand where you watch "
+                              "(docs/hosts.md), or drop --view")
+    if compose and view_port is not None:
+        raise ExperimentError("experiment", "--view runs the live view as a process of its "
+                              "own; drop --compose")
+    commands = build_commands(scenario, law, sync, duration, out, extra, view_port)
     groups = placement(hosts, list(commands)) if hosts else []
     lock = claim_domain(domain)
     try:
@@ -347,6 +362,9 @@ def parse_args(argv):
     parser.add_argument("--hosts", metavar="SPEC", default=None,
                         help="spread the nodes over network namespaces (root): a count 1-4 "
                         "or e.g. plant+recorder,controller,disturbance")
+    parser.add_argument("--view", nargs="?", type=int, const=8765, default=None,
+                        metavar="PORT", help="the live view in the graph: Foxglove connects "
+                        "to ws://127.0.0.1:PORT (default 8765)")
     parser.add_argument("--print-commands", action="store_true",
                         help="print each machine's commands for the --hosts placement (default "
                         "3) and exit")
@@ -381,7 +399,7 @@ def main(argv=None) -> int:
             return 0
         result = run_experiment(args.scenario, args.law, args.sync, args.duration, out,
                                 args.domain, extra, log=lambda m: print(m, file=sys.stderr),
-                                compose=args.compose, hosts=args.hosts)
+                                compose=args.compose, hosts=args.hosts, view_port=args.view)
     except ExperimentError as err:
         print(f"error: {err}", file=sys.stderr)
         return EXIT_BAD_PARAMETER

@@ -44,7 +44,7 @@ def placement(spec: str, nodes: list[str]) -> list[list[str]]:
                               f"the nodes are {', '.join(sorted(known))}")
     if twice := sorted({n for n in named if named.count(n) > 1}):
         raise ExperimentError("experiment", f"--hosts: {', '.join(twice)} placed twice")
-    if missing := [n for n in nodes if n not in named]:
+    if missing := [n for n in nodes if n not in [m for host in hosts for m in host]]:
         raise ExperimentError("experiment", f"--hosts: no host for {', '.join(missing)}")
     return [kept for host in hosts if (kept := [n for n in host if n in nodes])]
 

@@ -94,6 +94,16 @@ def forward_dynamics(q, qd, force, p: PlantParams, model: str) -> tuple[float, f
     return solve_inertia(q, p, (force[0] - h[0], force[1] - h[1], force[2] - h[2]))
 
 
+def positions(q, p: PlantParams) -> tuple:
+    """(pivot, bob 1, bob 2) as (x, y) [m] in the plane of motion, x along the rail and y up:
+    both links hang from the cart's pivot at (q3, 0), bob i at (q3 + L_i cos q_i,
+    -L_i sin q_i). These are the coordinates whose kinetic energy is ½ q̇ᵀ H q̇ of eq (10)
+    (masses at the bobs, M at the pivot) and whose heights give V = -Σ m_i g L_i sin q_i."""
+    x = q[2]
+    return ((x, 0.0), (x + p.L1 * math.cos(q[0]), -p.L1 * math.sin(q[0])),
+            (x + p.L2 * math.cos(q[1]), -p.L2 * math.sin(q[1])))
+
+
 def energy(q, qd, p: PlantParams) -> float:
     """Total energy ½ q̇ᵀ H q̇ + V(q) of the Lagrangian (1), V = -Σ m_i g L_i sin q_i."""
     qd = np.asarray(qd, dtype=float)

@@ -142,3 +142,24 @@ def test_regressor_times_p_is_H_vd_plus_C_v_plus_g(variant):
         rhs = model.inertia(q, p) @ vd + model.coriolis(q, qd, p, variant) @ v + \
             model.gravity(q, p)
         np.testing.assert_allclose(lhs, rhs, atol=1e-10)
+
+
+def test_positions_are_the_coordinates_of_the_lagrangian():
+    """Independent of eq (10): the bobs' and the cart's velocities (central differences of
+    ``positions``) give ½ q̇ᵀ H q̇, and the bobs' heights give V."""
+    from pkg_plant.model import energy, inertia, positions
+
+    p = PlantParams()
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        q, qd = rng.uniform(-2, 2, 3), rng.uniform(-3, 3, 3)
+        h = 1e-6
+        ahead, behind = positions(q + h * qd, p), positions(q - h * qd, p)
+        speeds = [((a[0] - b[0]) / (2 * h), (a[1] - b[1]) / (2 * h))
+                  for a, b in zip(ahead, behind)]
+        kinetic = 0.5 * sum(m * (vx * vx + vy * vy)
+                            for m, (vx, vy) in zip((p.M, p.m1, p.m2), speeds))
+        assert kinetic == pytest.approx(0.5 * qd @ inertia(q, p) @ qd, rel=1e-7)
+        heights = [y for _, y in positions(q, p)[1:]]
+        potential = p.g * (p.m1 * heights[0] + p.m2 * heights[1])
+        assert energy(q, qd, p) == pytest.approx(kinetic + potential, rel=1e-6, abs=1e-6)

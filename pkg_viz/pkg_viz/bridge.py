@@ -1,0 +1,155 @@
+"""What the live view sends to Foxglove, from the graph's serialized messages. No rclpy.
+
+- every graph topic as a channel with the bag's own encoding and schema (``cdr``,
+  ``ros2msg``), its bytes passed on unchanged, so Foxglove's plots read it as they read a bag;
+- ``/scene``: the pendulum and its nominal ghost (:mod:`pkg_viz.scene`) at ``scene_rate`` in
+  sim time (a state whose stamp reaches the next display tick);
+- derived channels (JSON) for what people plot, units in the field names:
+  ``/derived/tracking_error`` (e1_rad, e2_rad, e3_m = q - q^N), ``/derived/command``
+  (Q1_Nm, Q2_Nm, Q3_N) and ``/derived/adaptation`` (the law's internals; p̂ in kg).
+
+Only what some client is subscribed to is computed: :meth:`LiveBridge.wanted` names the graph
+topics that the subscribed channels need, and the node subscribes to those alone. A message
+that does not decode is counted and skipped, never raised.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+
+import foxglove
+from foxglove.channels import SceneUpdateChannel
+from pkg_common.names import (
+    CLOCK,
+    DISTURBANCE,
+    FRICTION,
+    GRAPH_TOPICS,
+    INTERNALS,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    REFERENCE,
+)
+from pkg_mcap.cdr import CdrError, decode_joint_state, stamp_ns
+from pkg_mcap.msgdefs import definition_text
+from pkg_plant.params import PlantParams
+
+from .scene import scene
+
+TYPES = {JOINT_STATES: "sensor_msgs/msg/JointState", JOINT_COMMANDS: "sensor_msgs/msg/JointState",
+         FRICTION: "sensor_msgs/msg/JointState", DISTURBANCE: "sensor_msgs/msg/JointState",
+         REFERENCE: "sensor_msgs/msg/JointState", INTERNALS: "sensor_msgs/msg/JointState",
+         CLOCK: "rosgraph_msgs/msg/Clock"}
+SCENE = "/scene"
+ERROR, COMMAND, ADAPTATION = "/derived/tracking_error", "/derived/command", "/derived/adaptation"
+NEEDS = {SCENE: (JOINT_STATES, REFERENCE), ERROR: (JOINT_STATES, REFERENCE),
+         COMMAND: (JOINT_COMMANDS,), ADAPTATION: (INTERNALS,)}
+UNITS = {"p_hat_1": "p_hat_1_kg", "p_hat_2": "p_hat_2_kg", "p_hat_3": "p_hat_3_kg"}
+_KEEP_STATES = 64  # states kept to meet their reference (it comes a step later)
+
+
+def _object_schema(*names: str) -> dict:
+    return {"type": "object", "properties": {n: {"type": "number"} for n in names}}
+
+
+class LiveBridge:
+    """The channels and the rules above; ``on_message`` is called from the node's executor,
+    ``subscribed`` / ``unsubscribed`` from the server's thread."""
+
+    def __init__(self, params: PlantParams, scene_rate: float, topics=GRAPH_TOPICS,
+                 context: foxglove.Context | None = None):
+        self.params = params
+        self.scene_period_ns = round(1e9 / scene_rate)
+        self.raw = {t: foxglove.Channel(t, message_encoding="cdr", context=context,
+                                        schema=foxglove.Schema(
+                                            name=TYPES[t], encoding="ros2msg",
+                                            data=definition_text(TYPES[t]).encode()))
+                    for t in topics if t in TYPES}
+        self.scene = SceneUpdateChannel(SCENE, context=context)
+        self.derived = {
+            ERROR: foxglove.Channel(ERROR, schema=_object_schema("e1_rad", "e2_rad", "e3_m"),
+                                    context=context),
+            COMMAND: foxglove.Channel(COMMAND, schema=_object_schema("Q1_Nm", "Q2_Nm", "Q3_N"),
+                                      context=context),
+            ADAPTATION: foxglove.Channel(ADAPTATION, schema={"type": "object"},
+                                         context=context)}
+        self._lock = threading.Lock()
+        self._subscribed: dict[str, int] = {}  # channel topic -> subscribed clients
+        self._states: OrderedDict[int, tuple] = OrderedDict()  # stamp -> q
+        self.nominal = None  # the newest q^N
+        self.next_scene_ns = 0
+        self.scenes = 0
+        self.undecodable = 0
+        self.time_callback = None  # called with each scene's stamp (the server's clock)
+
+    # ---- the server's side ----------------------------------------------------------------
+    def subscribed(self, topic: str) -> None:
+        with self._lock:
+            self._subscribed[topic] = self._subscribed.get(topic, 0) + 1
+
+    def unsubscribed(self, topic: str) -> None:
+        with self._lock:
+            left = self._subscribed.get(topic, 0) - 1
+            if left > 0:
+                self._subscribed[topic] = left
+            else:
+                self._subscribed.pop(topic, None)
+
+    def wanted(self) -> set[str]:
+        """The graph topics the subscribed channels need."""
+        with self._lock:
+            channels = set(self._subscribed)
+        topics = {t for t in channels if t in self.raw}
+        for channel in channels:
+            topics.update(NEEDS.get(channel, ()))
+        return topics
+
+    def _active(self, channel: str) -> bool:
+        return channel in self._subscribed  # a dict lookup: atomic under the GIL
+
+    # ---- the graph's side -----------------------------------------------------------------
+    def on_message(self, topic: str, data: bytes) -> None:
+        try:
+            stamp = stamp_ns(data)
+            if topic in self.raw and self._active(topic):
+                self.raw[topic].log(data, log_time=stamp)
+            if topic == JOINT_STATES:
+                self._on_state(stamp, data)
+            elif topic == REFERENCE:
+                self._on_reference(stamp, data)
+            elif topic == JOINT_COMMANDS and self._active(COMMAND):
+                effort = decode_joint_state(data)[4]
+                if len(effort) == 3:
+                    self.derived[COMMAND].log({"Q1_Nm": effort[0], "Q2_Nm": effort[1],
+                                               "Q3_N": effort[2]}, log_time=stamp)
+            elif topic == INTERNALS and self._active(ADAPTATION):
+                _, names, values, _, _ = decode_joint_state(data)
+                self.derived[ADAPTATION].log(
+                    {UNITS.get(n, n): v for n, v in zip(names[1:], values[1:])},
+                    log_time=stamp)  # the first name is law_<name>, its value 1
+        except (CdrError, IndexError, ValueError):
+            self.undecodable += 1
+
+    def _on_state(self, stamp: int, data: bytes) -> None:
+        q = decode_joint_state(data)[2]
+        if len(q) != 3:
+            raise ValueError("not the plant's three joints")
+        self._states[stamp] = q
+        while len(self._states) > _KEEP_STATES:
+            self._states.popitem(last=False)
+        if stamp >= self.next_scene_ns and self._active(SCENE):
+            self.scene.log(scene(stamp, q, self.nominal, self.params), log_time=stamp)
+            self.next_scene_ns = stamp - stamp % self.scene_period_ns + self.scene_period_ns
+            self.scenes += 1
+            if self.time_callback is not None:
+                self.time_callback(stamp)
+
+    def _on_reference(self, stamp: int, data: bytes) -> None:
+        nominal = decode_joint_state(data)[2]
+        if len(nominal) != 3:
+            raise ValueError("not the plant's three joints")
+        self.nominal = nominal
+        q = self._states.get(stamp)
+        if q is not None and self._active(ERROR):
+            self.derived[ERROR].log({"e1_rad": q[0] - nominal[0], "e2_rad": q[1] - nominal[1],
+                                     "e3_m": q[2] - nominal[2]}, log_time=stamp)
