@@ -130,7 +130,7 @@ class LiveViewNode(Node):
     def from_client(self, topic: str | None, data: bytes) -> None:
         """A client's message (the server's thread): into the graph when allowed."""
         with self._lock:
-            publisher = self._client_publishers.get(topic) if self._values["allow_publish"] else None
+            publisher = self._client_publishers.get(topic)  # only made when allowed
         if publisher is None:
             self.refused_from_clients += 1
             return

@@ -50,7 +50,7 @@ def test_the_scene_draws_the_cart_at_q3_and_the_bobs_at_the_links_real_lengths()
         assert math.isclose(math.atan2(-bob["z"], bob["x"] - q[2]), angle, rel_tol=1e-12)
         assert (line["points"][0]["x"], line["points"][1]["x"]) == (q[2], bob["x"])
     assert state["timestamp"] == {"seconds": 1, "nanos": 500_000_000}
-    assert state["frameId" if "frameId" in state else "frame_id"] == "world" and "rail" in by_id
+    assert state["frame_id"] == "world" and "rail" in by_id
 
 
 def test_nothing_is_listened_to_until_a_client_watches_and_then_only_what_it_needs():

@@ -86,7 +86,11 @@ if (publishTopic) {
                                   schemaName: "sensor_msgs/msg/JointState",
                                   schema, schemaEncoding: "ros2msg" });
     let sent = 0;
-    const timer = setInterval(() => {
+    let timer = null;
+    // first after 1 s: the server makes the graph's publisher within 0.1 s of the advertise,
+    // and the graph's readers match it within the next few hundred ms
+    setTimeout(() => { timer = setInterval(send, 100); }, 1000);
+    const send = () => {
       const bytes = writer.writeMessage({ header: { stamp: { sec: 0, nanosec: 0 },
                                                     frame_id: "" },
                                           name: ["pendulum_1", "pendulum_2", "cart"],
@@ -98,7 +102,7 @@ if (publishTopic) {
         out.error = String(err.message || err);
       }
       if (++sent >= 10) clearInterval(timer);
-    }, 200);
+    };
   });
 }
 

@@ -1,0 +1,134 @@
+"""The live view beside a running graph, watched by Foxglove's own client (@foxglove/ws-protocol
+from npm, tests/foxglove/live_client.js), and its refusals: publishing without leave, a bad
+port, a port taken."""
+
+import json
+import shutil
+import socket
+import subprocess
+from pathlib import Path
+
+from pkg_common.names import GRAPH_TOPICS
+from rostest_util import run_module, start_module, wait_until
+
+ROOT = Path(__file__).resolve().parents[2]
+CLIENT = ROOT / "tests" / "foxglove" / "live_client.js"
+# Servers built on the Foxglove SDK 0.30 accept the subprotocol foxglove.sdk.v1 only:
+# @foxglove/ws-protocol 0.8.0's own foxglove.websocket.v1 is refused with HTTP 400 (tested
+# below), so the client's socket is opened with the SDK's subprotocol.
+SUBPROTOCOL = "foxglove.sdk.v1"
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def watch(port: int, seconds: float, subprotocol: str = SUBPROTOCOL, publish: str = "") -> dict:
+    node = shutil.which("node")
+    assert node and (CLIENT.parent / "node_modules").is_dir(), "scripts/test.sh installs them"
+    done = subprocess.run([node, str(CLIENT), f"ws://127.0.0.1:{port}", subprotocol,
+                           str(seconds), *([publish] if publish else [])],
+                          capture_output=True, text=True, timeout=60 + seconds)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
+
+
+def listening(port: int) -> set[str]:
+    """The local addresses of TCP sockets listening on ``port`` (/proc/net/tcp)."""
+    found = set()
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        fields = line.split()
+        address, hexport = fields[1].split(":")
+        if int(hexport, 16) == port and fields[3] == "0A":  # LISTEN
+            found.add(socket.inet_ntoa(bytes.fromhex(address)[::-1]))
+    return found
+
+
+def test_foxglove_watches_a_running_graph_through_the_live_view(ros_domain, tmp_path):
+    port = free_port()
+    run = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--scenario",
+                            "friction_disturbance", "--law", "fpt_svd", "--duration", "8",
+                            "--out", str(tmp_path / "run"), "--view", str(port)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_until(lambda: listening(port) or run.poll() is not None, 60, "the live view")
+        assert listening(port) == {"127.0.0.1"}  # loopback only by default
+        old = watch(port, 1.0, "foxglove.websocket.v1")
+        assert "400" in (old["error"] or "") and not old["channels"]
+        seen = watch(port, 3.0)
+    finally:
+        out, err = run.communicate(timeout=180)
+    assert run.returncode == 0 and "experiment: ok" in err, err
+    assert seen["subprotocol"] == SUBPROTOCOL and seen["error"] is None, seen
+    channels = {c["topic"]: c for c in seen["channels"]}
+    for topic in GRAPH_TOPICS:  # the bag's own encoding and schema
+        assert channels[topic]["encoding"] == "cdr", topic
+        assert channels[topic]["schemaEncoding"] == "ros2msg", topic
+    assert channels["/joint_states"]["schemaName"] == "sensor_msgs/msg/JointState"
+    assert channels["/scene"]["schemaName"] == "foxglove.SceneUpdate"
+    assert channels["/derived/tracking_error"]["encoding"] == "json"
+    assert seen["counts"]["/joint_states"] > 100 and seen["counts"]["/scene"] > 5
+    assert seen["counts"]["/derived/command"] > 100
+    assert set(seen["firstError"]) == {"e1_rad", "e2_rad", "e3_m"}
+    # the scene's cart is where the state says, at the same stamp; at most one scene in each
+    # 1/30 s of sim time (the viewer may miss states: it listens best effort)
+    assert len(seen["pairs"]) > 5
+    for stamp, q3, cart_x in seen["pairs"]:
+        assert cart_x == q3, (stamp, q3, cart_x)
+    ticks = [stamp // 33_333_333 for stamp, _, _ in seen["pairs"]]
+    assert len(set(ticks)) == len(ticks), ticks
+    # watching did not cost a message: the bag is whole
+    from pkg_mcap.reader import read_bag
+
+    assert len(read_bag(tmp_path / "run")["/joint_states"].once()) == 8000
+
+
+def _live_view(*params, env=None):
+    args = [a for p in params for a in ("-p", p)]
+    return start_module("pkg_viz.live_view_node", *args, env=env)
+
+
+def test_a_client_publishes_into_the_graph_only_when_allowed(ros_context):
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rostest_util import spinning
+    from sensor_msgs.msg import JointState
+
+    node = rclpy.create_node("listener", context=ros_context)
+    heard = []
+    node.create_subscription(JointState, "/joint_commands", heard.append,
+                             QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE))
+    with spinning(ros_context, node):
+        for allowed, expect_some in (("false", False), ("true", True)):
+            port = free_port()
+            view = _live_view(f"port:={port}", f"allow_publish:={allowed}")
+            try:
+                wait_until(lambda port=port: listening(port), 30, "the live view")
+                heard.clear()
+                result = watch(port, 4.0, publish="/joint_commands")  # sent within 2 s
+                if expect_some:
+                    wait_until(lambda: len(heard) >= 10, 10, "the client's ten messages")
+            finally:
+                view.terminate()
+                log = view.communicate(timeout=30)[1]
+            if expect_some:
+                assert result["published"] == 10 and len(heard) == 10, (result, log)
+                assert list(heard[0].effort) == [1.0, 2.0, 3.0]
+            else:
+                assert heard == [] and "may not publish" in log, (result, log)
+    node.destroy_node()
+
+
+def test_a_bad_or_taken_port_is_refused_in_one_line():
+    bad = run_module("pkg_viz.live_view_node", "-p", "port:=70000", timeout=60)
+    assert bad.returncode == 2 and "port" in bad.stderr and "70000" in bad.stderr, bad.stderr
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        busy = run_module("pkg_viz.live_view_node", "-p", f"port:={port}", timeout=60)
+    assert busy.returncode == 2 and f"cannot listen on 127.0.0.1:{port}" in busy.stderr, \
+        busy.stderr
+    assert "Traceback" not in bad.stderr + busy.stderr
