@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Benchmarks (figures and ratios measured in one run; not tests). Run one graph at a time.
-# Usage: scripts/bench.sh [core|mcap|graph|realtime|sweep|hosts ...]   (default: all but hosts,
+# Usage: scripts/bench.sh [core|mcap|graph|realtime|sweep|view|hosts ...]   (default: all but hosts,
 # which needs root and ip netns)
 set -euo pipefail
 if [ "${1:-}" = "-h" ] || [ "${1:-}" = "--help" ]; then
-  printf "usage: %s\n\n%s\n" "scripts/bench.sh [core|mcap|graph|realtime|sweep|hosts ...]" \
+  printf "usage: %s\n\n%s\n" "scripts/bench.sh [core|mcap|graph|realtime|sweep|view|hosts ...]" \
     "Benchmarks: figures and ratios measured in one run (default: all but hosts, which needs root). Run one graph at a time; see docs/benchmarks.md."
   exit 0
 fi

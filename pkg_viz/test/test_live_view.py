@@ -3,7 +3,9 @@ from npm, tests/foxglove/live_client.js), and its refusals: publishing without l
 port, a port taken."""
 
 import json
+import os
 import shutil
+import signal
 import socket
 import subprocess
 from pathlib import Path
@@ -132,3 +134,25 @@ def test_a_bad_or_taken_port_is_refused_in_one_line():
     assert busy.returncode == 2 and f"cannot listen on 127.0.0.1:{port}" in busy.stderr, \
         busy.stderr
     assert "Traceback" not in bad.stderr + busy.stderr
+
+
+def test_view_sh_shows_a_recorded_bag_in_foxglove(ros_domain, tmp_path):
+    run = subprocess.run(["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--scenario",
+                          "friction", "--law", "fpt_svd", "--duration", "2", "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True, timeout=180)
+    assert run.returncode == 0, run.stderr
+    port = free_port()
+    view = subprocess.Popen(["bash", str(ROOT / "scripts" / "view.sh"), str(tmp_path / "run"),
+                             "--port", str(port)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        wait_until(lambda: listening(port) or view.poll() is not None, 60, "the live view")
+        seen = watch(port, 4.0)
+    finally:
+        os.killpg(view.pid, signal.SIGINT)
+        _, err = view.communicate(timeout=60)
+    assert view.returncode == 0, err
+    assert f"ws://127.0.0.1:{port}" in err
+    assert seen["counts"]["/joint_states"] > 100 and seen["pairs"], seen["counts"]
+    for _, q3, cart_x in seen["pairs"]:
+        assert cart_x == q3
