@@ -1,12 +1,15 @@
 """What the live view sends to Foxglove, from the graph's serialized messages. No rclpy.
 
 - every graph topic as a channel with the bag's own encoding and schema (``cdr``,
-  ``ros2msg``), its bytes passed on unchanged, so Foxglove's plots read it as they read a bag;
+  ``ros2msg``), its bytes passed on unchanged, so Foxglove's plots read it as they read a bag:
+  one message per 1/``forward_rate`` of sim time and topic (every message with 0; the bag
+  has them all);
 - ``/scene``: the pendulum and its nominal ghost (:mod:`pkg_viz.scene`) at ``scene_rate`` in
   sim time (a state whose stamp reaches the next display tick);
 - derived channels (JSON) for what people plot, units in the field names:
   ``/derived/tracking_error`` (e1_rad, e2_rad, e3_m = q - q^N), ``/derived/command``
-  (Q1_Nm, Q2_Nm, Q3_N) and ``/derived/adaptation`` (the law's internals; p̂ in kg).
+  (Q1_Nm, Q2_Nm, Q3_N) and ``/derived/adaptation`` (the law's internals; p̂ in kg), at
+  ``forward_rate`` too.
 
 Only what some client is subscribed to is computed: :meth:`LiveBridge.wanted` names the graph
 topics that the subscribed channels need, and the node subscribes to those alone. A message
@@ -56,10 +59,12 @@ class LiveBridge:
     """The channels and the rules above; ``on_message`` is called from the node's executor,
     ``subscribed`` / ``unsubscribed`` from the server's thread."""
 
-    def __init__(self, params: PlantParams, scene_rate: float, topics=GRAPH_TOPICS,
-                 context: foxglove.Context | None = None):
+    def __init__(self, params: PlantParams, scene_rate: float, forward_rate: float = 0.0,
+                 topics=GRAPH_TOPICS, context: foxglove.Context | None = None):
         self.params = params
         self.scene_period_ns = round(1e9 / scene_rate)
+        self.forward_period_ns = round(1e9 / forward_rate) if forward_rate > 0 else 0
+        self._next_forward: dict[str, int] = {}  # topic -> the next stamp passed on
         self.raw = {t: foxglove.Channel(t, message_encoding="cdr", context=context,
                                         schema=foxglove.Schema(
                                             name=TYPES[t], encoding="ros2msg",
@@ -108,14 +113,27 @@ class LiveBridge:
         return channel in self._subscribed  # a dict lookup: atomic under the GIL
 
     # ---- the graph's side -----------------------------------------------------------------
+    def _due(self, topic: str, stamp: int) -> bool:
+        """Whether this stamp is the topic's next to pass on at ``forward_rate``."""
+        period = self.forward_period_ns
+        if not period:
+            return True
+        if stamp < self._next_forward.get(topic, 0) and \
+                stamp >= self._next_forward[topic] - period:
+            return False
+        self._next_forward[topic] = stamp - stamp % period + period
+        return True
+
     def on_message(self, topic: str, data: bytes) -> None:
         try:
             stamp = stamp_ns(data)
+            if topic == JOINT_STATES:
+                self._on_state(stamp, data)  # the scene has its own rate
+            if not self._due(topic, stamp):
+                return
             if topic in self.raw and self._active(topic):
                 self.raw[topic].log(data, log_time=stamp)
-            if topic == JOINT_STATES:
-                self._on_state(stamp, data)
-            elif topic == REFERENCE:
+            if topic == REFERENCE:
                 self._on_reference(stamp, data)
             elif topic == JOINT_COMMANDS and self._active(COMMAND):
                 effort = decode_joint_state(data)[4]
@@ -131,13 +149,17 @@ class LiveBridge:
             self.undecodable += 1
 
     def _on_state(self, stamp: int, data: bytes) -> None:
+        scene_due = (stamp >= self.next_scene_ns or  # the next tick, or time went back
+                     stamp < self.next_scene_ns - self.scene_period_ns) and self._active(SCENE)
+        if not scene_due and not self._active(ERROR):
+            return  # nothing needs this state decoded
         q = decode_joint_state(data)[2]
         if len(q) != 3:
             raise ValueError("not the plant's three joints")
         self._states[stamp] = q
         while len(self._states) > _KEEP_STATES:
             self._states.popitem(last=False)
-        if stamp >= self.next_scene_ns and self._active(SCENE):
+        if scene_due:
             self.scene.log(scene(stamp, q, self.nominal, self.params), log_time=stamp)
             self.next_scene_ns = stamp - stamp % self.scene_period_ns + self.scene_period_ns
             self.scenes += 1

@@ -2,7 +2,7 @@
 SDK's server), with a 3D scene of the pendulum (:mod:`pkg_viz.bridge`).
 
     live_view_node --ros-args -p port:=8765 [-p host:=127.0.0.1] [-p scene_rate:=30.0]
-                   [-p allow_publish:=false] [-p L1:=2.0 -p L2:=3.0]
+                   [-p forward_rate:=50.0] [-p allow_publish:=false] [-p L1:=2.0 -p L2:=3.0]
 
 Open Foxglove, "Open connection", ``ws://127.0.0.1:8765``, and import the layout
 ``share/pkg_viz/config/foxglove_layout.json`` once. It listens on loopback unless ``host``
@@ -13,6 +13,7 @@ Clients may publish into the graph only with ``allow_publish:=true`` (the graph'
 
 from __future__ import annotations
 
+import resource
 import threading
 
 import foxglove
@@ -38,9 +39,10 @@ PORT_MAX = 65535
 
 def defaults() -> dict:
     exact = PlantParams()
-    # port 0: any free port (the log line names it); L1, L2 [m]: the links drawn
-    return {"host": "127.0.0.1", "port": 8765, "scene_rate": 30.0, "allow_publish": False,
-            "L1": exact.L1, "L2": exact.L2}
+    # port 0: any free port (the log line names it); scene_rate, forward_rate [Hz of sim
+    # time]: scenes, and messages per topic passed on (0: every one); L1, L2 [m]: the links
+    return {"host": "127.0.0.1", "port": 8765, "scene_rate": 30.0, "forward_rate": 50.0,
+            "allow_publish": False, "L1": exact.L1, "L2": exact.L2}
 
 
 def configure(values: dict) -> dict:
@@ -51,6 +53,8 @@ def configure(values: dict) -> dict:
     if not 0 <= values["port"] <= PORT_MAX:
         raise ParameterError("port", values["port"], f"0 (any free port) or 1..{PORT_MAX}")
     require_range("scene_rate", values["scene_rate"], 0.1, 1000.0, "Hz")
+    if values["forward_rate"] != 0:
+        require_range("forward_rate", values["forward_rate"], 0.1, 1e6, "Hz")
     require_bool("allow_publish", values["allow_publish"])
     for name in ("L1", "L2"):
         require_range(name, values[name], 1e-3, 1e3, "m")
@@ -86,7 +90,8 @@ class LiveViewNode(Node):
         self._values = configure(declare(self, defaults(), lambda _: refuse(
             "live_view's parameters are read at start-up; restart it to change them")))
         v = self._values
-        self.bridge = LiveBridge(PlantParams(L1=v["L1"], L2=v["L2"]), v["scene_rate"])
+        self.bridge = LiveBridge(PlantParams(L1=v["L1"], L2=v["L2"]), v["scene_rate"],
+                                 v["forward_rate"])
         self.client_channels: dict[tuple, str] = {}
         self._client_publishers: dict[str, object] = {}
         self._lock = threading.Lock()
@@ -138,7 +143,9 @@ class LiveViewNode(Node):
 
     def shutdown_hook(self) -> None:
         self.server.stop()
-        self.get_logger().info(f"live_view: {self.bridge.scenes} scenes sent; "
+        usage = resource.getrusage(resource.RUSAGE_SELF)
+        self.get_logger().info(f"live_view: {self.bridge.scenes} scenes sent, "
+                               f"{usage.ru_utime + usage.ru_stime:.2f} s of CPU; "
                                f"{self.bridge.undecodable} messages not decoded, "
                                f"{self.refused_from_clients} from clients refused")
 

@@ -71,8 +71,8 @@ def test_foxglove_watches_a_running_graph_through_the_live_view(ros_domain, tmp_
     assert channels["/joint_states"]["schemaName"] == "sensor_msgs/msg/JointState"
     assert channels["/scene"]["schemaName"] == "foxglove.SceneUpdate"
     assert channels["/derived/tracking_error"]["encoding"] == "json"
-    assert seen["counts"]["/joint_states"] > 100 and seen["counts"]["/scene"] > 5
-    assert seen["counts"]["/derived/command"] > 100
+    assert seen["counts"]["/joint_states"] > 20 and seen["counts"]["/scene"] > 5  # 50 Hz, 30 Hz
+    assert seen["counts"]["/derived/command"] > 20
     assert set(seen["firstError"]) == {"e1_rad", "e2_rad", "e3_m"}
     # the scene's cart is where the state says, at the same stamp; at most one scene in each
     # 1/30 s of sim time (the viewer may miss states: it listens best effort)
@@ -153,6 +153,6 @@ def test_view_sh_shows_a_recorded_bag_in_foxglove(ros_domain, tmp_path):
         _, err = view.communicate(timeout=60)
     assert view.returncode == 0, err
     assert f"ws://127.0.0.1:{port}" in err
-    assert seen["counts"]["/joint_states"] > 100 and seen["pairs"], seen["counts"]
+    assert seen["counts"]["/joint_states"] > 20 and seen["pairs"], seen["counts"]
     for _, q3, cart_x in seen["pairs"]:
         assert cart_x == q3

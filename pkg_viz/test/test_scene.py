@@ -107,3 +107,21 @@ def test_the_layout_shows_only_channels_the_live_view_serves():
         used |= set(config.get("topics", {}))
         used |= {path["value"].split(".")[0] for path in config.get("paths", [])}
     assert used and used <= served, used - served
+
+
+def test_forward_rate_passes_one_message_per_period_and_restarts_when_time_goes_back():
+    bridge = LiveBridge(P, 30.0, forward_rate=50.0)
+    passed = []
+
+    class Sink:
+        def log(self, message, log_time):
+            passed.append(log_time)
+
+    bridge.derived["/derived/command"] = Sink()
+    bridge.subscribed("/derived/command")
+    for _replay in range(2):  # a bag looped: its stamps start again from 0
+        for n in range(200):
+            bridge.on_message("/joint_commands", FULL.encode(n * 1_000_000, (0.0,) * 3,
+                                                             (0.0,) * 3, (1.0, 2.0, 3.0)))
+    assert passed == [0, 20_000_000, 40_000_000, 60_000_000, 80_000_000, 100_000_000,
+                      120_000_000, 140_000_000, 160_000_000, 180_000_000] * 2
