@@ -7,6 +7,7 @@
   <maintainer email="lab@localhost">Adaptive control lab</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>pkg_common</exec_depend>
+  <exec_depend>pkg_controllers</exec_depend>
   <exec_depend>pkg_mcap</exec_depend>
   <exec_depend>pkg_plant</exec_depend>
   <exec_depend>rclpy</exec_depend>

@@ -51,7 +51,8 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
         warnings.append(f"warning: {path} has no /controller/reference; the tracking error is "
                         f"measured against {run.nominal_source}")
     summary = metrics.summarize(run, settle)
-    figs = figures.all_figures(run, out / "figures") if make_figures else None
+    figs = figures.all_figures(run, out / "figures", metrics.settled_start(run.t, settle)) \
+        if make_figures else None
     return name, run, summary, figs, warnings, time.monotonic() - started
 
 

@@ -1,5 +1,10 @@
 """Figures in the paper's style, as PNG: phase trajectories, tracking errors, generalized and
-friction forces, the adapted parameters p̂ (Slotine-Li), α_n and λ_n (FPT/SVD)."""
+friction forces, the adapted parameters p̂ (Slotine-Li), α_n and λ_n (FPT/SVD).
+
+For a control engineer: errors as |q - q^N| on a log axis, one axis per unit; forces with the
+start transient clipped (its peak is named) so the settled forces can be read; units
+everywhere; the settled window shaded; law switches and realtime outages marked where the run
+had them (:mod:`pkg_analysis.events`)."""
 
 from __future__ import annotations
 
@@ -15,6 +20,25 @@ from pkg_plant.params import PlantParams  # noqa: E402
 
 COLORS = ("black", "tab:blue", "tab:green")  # axes 1, 2, 3 as in the paper's Fig. 5
 UNITS = ("rad", "rad", "m")
+FORCE_UNITS = ("N·m", "N·m", "N")
+TRANSIENT = 0.5  # [s] the start transient left out of a force axis's range
+TINY = 1e-12  # |e| below this is drawn at it (log axis)
+
+
+def _mark(ax, run, settle_start: float | None) -> None:
+    """The settled window, law switches and outages on a time axis."""
+    if settle_start is not None and len(run.t):
+        ax.axvspan(settle_start, run.t[-1], color="tab:olive", alpha=0.08, lw=0)
+    for switch in run.switches:
+        ax.axvline(switch.t, color="tab:red", lw=0.9, ls="--")
+        ax.annotate(f"→ {switch.after}", (switch.t, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(2, -10), textcoords="offset points", fontsize=7, color="tab:red")
+    for outage in run.outages:
+        end = outage.end if outage.end is not None else run.t[-1]
+        ax.axvspan(outage.start, end, color="tab:red", alpha=0.15, lw=0)
+        ax.annotate(f"outage {outage.topic}", (outage.start, 0.0),
+                    xycoords=("data", "axes fraction"), xytext=(2, 3),
+                    textcoords="offset points", fontsize=7, color="tab:red")
 
 
 def _save(fig, path: Path) -> Path:
@@ -37,32 +61,60 @@ def phase(run, path: Path) -> Path:
     return _save(fig, path)
 
 
-def errors(run, path: Path) -> Path:
-    fig, ax = plt.subplots(figsize=(10, 3.4), layout="constrained")
-    for k in range(3):
-        ax.plot(run.t, run.error[:, k], color=COLORS[k], lw=0.8,
-                label=f"{JOINT_NAMES[k]} [{UNITS[k]}]")
-    ax.axhline(0, color="grey", lw=0.5)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("q - qN")
-    ax.legend(fontsize=8)
-    ax.set_title(f"{run.name}: tracking errors")
+def errors(run, path: Path, settle_start: float | None = None) -> Path:
+    """|q - q^N| on a log axis: the angles [rad] above, the cart [m] below."""
+    fig, axes = plt.subplots(2, 1, figsize=(10, 5.2), sharex=True, layout="constrained")
+    for ax, axles, unit in ((axes[0], (0, 1), "rad"), (axes[1], (2,), "m")):
+        for k in axles:
+            ax.semilogy(run.t, np.maximum(np.abs(run.error[:, k]), TINY), color=COLORS[k],
+                        lw=0.8, label=f"|e{k + 1}| {JOINT_NAMES[k]}")
+        ax.set_ylabel(f"|q - qN| [{unit}]")
+        ax.grid(True, which="major", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+        _mark(ax, run, settle_start)
+    axes[-1].set_xlabel("t [s]")
+    window = f"; shaded: settled window t ≥ {settle_start:g} s" if settle_start else ""
+    fig.suptitle(f"{run.name}: tracking errors{window}", fontsize=10)
     return _save(fig, path)
 
 
-def forces(run, path: Path) -> Path:
-    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True, layout="constrained")
+def _clipped_range(t: np.ndarray, *series) -> tuple[float, float] | None:
+    """The range of the series after the start transient, padded by 10 %."""
+    keep = t >= min(TRANSIENT, t[-1] / 2) if len(t) else t
+    values = np.concatenate([s[keep] for s in series if len(s)])
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return None
+    low, high = float(values.min()), float(values.max())
+    pad = 0.1 * (high - low) or 0.1 * max(abs(high), 1.0)
+    return low - pad, high + pad
+
+
+def forces(run, path: Path, settle_start: float | None = None) -> Path:
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, layout="constrained")
     for k, ax in enumerate(axes):
+        shown = [run.effort[:, k]]
         ax.plot(run.t, run.effort[:, k], color=COLORS[k], lw=0.8, label="Q (controller)")
         if np.isfinite(run.friction[:, k]).any() and np.nanmax(np.abs(run.friction[:, k])) > 0:
             ax.plot(run.t, run.friction[:, k], color="tab:orange", lw=0.8, label="F (LuGre)")
+            shown.append(run.friction[:, k])
         if np.abs(run.disturbance[:, k]).max() > 0:
             ax.plot(run.t, run.disturbance[:, k], color="tab:purple", lw=0.8,
                     label="disturbance")
-        ax.set_ylabel(f"{JOINT_NAMES[k]} [{'N' if k == 2 else 'N·m'}]")
+            shown.append(run.disturbance[:, k])
+        limits = _clipped_range(run.t, *shown)
+        peak = np.nanmax(np.abs(run.effort[:, k])) if len(run.t) else np.nan
+        if limits is not None and np.isfinite(peak) and not limits[0] <= peak <= limits[1]:
+            at = run.t[int(np.nanargmax(np.abs(run.effort[:, k])))]
+            ax.set_ylim(*limits)
+            ax.annotate(f"start transient clipped: |Q{k + 1}| peaks at {peak:.3g} "
+                        f"{FORCE_UNITS[k]} at t = {at:.3f} s", (0.01, 0.04),
+                        xycoords="axes fraction", fontsize=7, color="dimgrey")
+        ax.set_ylabel(f"{JOINT_NAMES[k]} [{FORCE_UNITS[k]}]")
         ax.legend(fontsize=7, loc="upper right")
+        _mark(ax, run, settle_start)
     axes[-1].set_xlabel("t [s]")
-    fig.suptitle(f"{run.name}: generalized forces")
+    fig.suptitle(f"{run.name}: generalized forces", fontsize=10)
     return _save(fig, path)
 
 
@@ -75,8 +127,10 @@ def adaptation(run, path: Path) -> Path | None:
             ax.plot(run.t, run.internals[f"p_hat_{k + 1}"], color=COLORS[k], lw=0.8)
             ax.axhline(truth[k], color="tab:red", ls="--", lw=0.8, label=f"true {truth[k]:g}")
             ax.axhline(0, color="grey", lw=0.5)
-            ax.set_title(f"p̂{k + 1}")
+            ax.set_title(f"p̂{k + 1} [kg]" + (" (M + m1 + m2)" if k == 2 else f" (m{k + 1})"))
             ax.set_xlabel("t [s]")
+            ax.set_ylabel("kg")
+            _mark(ax, run, None)
             ax.legend(fontsize=8)
         fig.suptitle(f"{run.name}: Slotine-Li parameter tuning")
         return _save(fig, path)
@@ -120,10 +174,10 @@ def comparison(summaries: list[dict], path: Path) -> Path:
     return _save(fig, path)
 
 
-def all_figures(run, folder: Path) -> list[Path]:
+def all_figures(run, folder: Path, settle_start: float | None = None) -> list[Path]:
     folder.mkdir(parents=True, exist_ok=True)
     made = [phase(run, folder / f"{run.name}-phase.png"),
-            errors(run, folder / f"{run.name}-errors.png"),
-            forces(run, folder / f"{run.name}-forces.png"),
+            errors(run, folder / f"{run.name}-errors.png", settle_start),
+            forces(run, folder / f"{run.name}-forces.png", settle_start),
             adaptation(run, folder / f"{run.name}-adaptation.png")]
     return [p for p in made if p is not None]

@@ -8,6 +8,8 @@ import numpy as np
 from pkg_common.names import JOINT_NAMES
 from pkg_mcap.reader import Bag
 
+from .events import law_switches, outages
+
 
 @dataclass
 class RunData:
@@ -25,6 +27,8 @@ class RunData:
     law: str = ""
     truncated: bool = False
     nominal_source: str = "/controller/reference"  # where q^N comes from
+    switches: list = field(default_factory=list)  # events.Switch: law switches
+    outages: list = field(default_factory=list)  # events.Outage: from the plant's log
 
     @property
     def error(self) -> np.ndarray:
@@ -66,13 +70,16 @@ def run_data(bag: Bag, name: str | None = None) -> RunData:
     get = bag.topics.get
     reference, commands = get("/controller/reference"), get("/joint_commands")
     internals_series = get("/controller/internals")
-    internals, law = {}, ""
+    internals, law, switches = {}, "", []
     if internals_series is not None and len(internals_series):
         values = [n for n in internals_series.names if not n.startswith("law_")]
         laws = [n for n in internals_series.names if n.startswith("law_")]
         table = _aligned(stamps, internals_series, "position", values)
         internals = {n: table[:, k] for k, n in enumerate(values)}
         law = "+".join(n[4:] for n in laws)
+        running = _aligned(stamps, internals_series, "position", laws)
+        switches = law_switches(stamps / 1e9, {n[4:]: running[:, k]
+                                               for k, n in enumerate(laws)})
     source = "/controller/reference"
     if reference is None or len(reference) == 0:
         q_nominal, qd_nominal = design_nominal(stamps / 1e9)
@@ -87,4 +94,5 @@ def run_data(bag: Bag, name: str | None = None) -> RunData:
         friction=_aligned(stamps, get("/plant/friction"), "effort", JOINT_NAMES),
         bristle_state=_aligned(stamps, get("/plant/friction"), "position", JOINT_NAMES),
         disturbance=_aligned(stamps, get("/disturbance"), "effort", JOINT_NAMES, fill=0.0),
-        internals=internals, law=law, truncated=bag.truncated)
+        internals=internals, law=law, truncated=bag.truncated, switches=switches,
+        outages=outages(bag.path if bag.path.is_dir() else bag.path.parent))

@@ -162,9 +162,11 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
         commands["disturbance"] = ["pkg_disturbance.disturbance_node", *common,
                                    *p("disturbance", sync=sync)]
     if view_port is not None:  # not a subscriber the plant waits for: it subscribes lazily
+        nominal = {k: "[" + ",".join(map(repr, v)) + "]" for k, v in values["controller"].items()
+                   if k.startswith("trajectory.")}  # the ghost is the controller's q^N
         commands["live_view"] = ["pkg_viz.live_view_node", "--ros-args",
                                  *p("live_view", port=view_port, L1=values["plant"]["L1"],
-                                    L2=values["plant"]["L2"])]
+                                    L2=values["plant"]["L2"], **nominal)]
     commands["plant"] = ["pkg_plant.plant_node", *common,
                          *p("plant", sync=sync, duration=duration,
                             min_subscribers=len(set(commands) - {"live_view"}),

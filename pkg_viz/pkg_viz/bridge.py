@@ -7,9 +7,15 @@
 - ``/scene``: the pendulum and its nominal ghost (:mod:`pkg_viz.scene`) at ``scene_rate`` in
   sim time (a state whose stamp reaches the next display tick);
 - derived channels (JSON) for what people plot, units in the field names:
-  ``/derived/tracking_error`` (e1_rad, e2_rad, e3_m = q - q^N), ``/derived/command``
-  (Q1_Nm, Q2_Nm, Q3_N) and ``/derived/adaptation`` (the law's internals; p̂ in kg), at
-  ``forward_rate`` too.
+  ``/derived/tracking_error`` (e1_rad, e2_rad, e3_m = q - q^N), ``/derived/drive`` (Q1_Nm,
+  Q2_Nm, Q3_N: the drive that acted over the step before the state, as the state carries it)
+  and ``/derived/adaptation`` (the law's internals; p̂ in kg), at ``forward_rate`` too.
+
+The scene, the error and the drive all come from /joint_states alone: q^N(t) is the
+controller's own nominal trajectory (:class:`NominalTrajectory`, its parameters passed in), so
+watching them costs one subscription, not three. Measured: with /joint_states,
+/controller/reference and /joint_commands (1 kHz each) the view took 5.9 s of CPU in an 18 s
+run and a watched lockstep run ran at 0.78 of its speed without the view.
 
 Only what some client is subscribed to is computed: :meth:`LiveBridge.wanted` names the graph
 topics that the subscribed channels need, and the node subscribes to those alone. A message
@@ -19,7 +25,6 @@ that does not decode is counted and skipped, never raised.
 from __future__ import annotations
 
 import threading
-from collections import OrderedDict
 
 import foxglove
 from foxglove.channels import SceneUpdateChannel
@@ -33,6 +38,7 @@ from pkg_common.names import (
     JOINT_STATES,
     REFERENCE,
 )
+from pkg_controllers.trajectory import NominalTrajectory
 from pkg_mcap.cdr import CdrError, decode_joint_state, stamp_ns
 from pkg_mcap.msgdefs import definition_text
 from pkg_plant.params import PlantParams
@@ -44,11 +50,10 @@ TYPES = {JOINT_STATES: "sensor_msgs/msg/JointState", JOINT_COMMANDS: "sensor_msg
          REFERENCE: "sensor_msgs/msg/JointState", INTERNALS: "sensor_msgs/msg/JointState",
          CLOCK: "rosgraph_msgs/msg/Clock"}
 SCENE = "/scene"
-ERROR, COMMAND, ADAPTATION = "/derived/tracking_error", "/derived/command", "/derived/adaptation"
-NEEDS = {SCENE: (JOINT_STATES, REFERENCE), ERROR: (JOINT_STATES, REFERENCE),
-         COMMAND: (JOINT_COMMANDS,), ADAPTATION: (INTERNALS,)}
+ERROR, DRIVE, ADAPTATION = "/derived/tracking_error", "/derived/drive", "/derived/adaptation"
+NEEDS = {SCENE: (JOINT_STATES,), ERROR: (JOINT_STATES,), DRIVE: (JOINT_STATES,),
+         ADAPTATION: (INTERNALS,)}
 UNITS = {"p_hat_1": "p_hat_1_kg", "p_hat_2": "p_hat_2_kg", "p_hat_3": "p_hat_3_kg"}
-_KEEP_STATES = 64  # states kept to meet their reference (it comes a step later)
 
 
 def _object_schema(*names: str) -> dict:
@@ -60,8 +65,9 @@ class LiveBridge:
     ``subscribed`` / ``unsubscribed`` from the server's thread."""
 
     def __init__(self, params: PlantParams, scene_rate: float, forward_rate: float = 0.0,
-                 topics=GRAPH_TOPICS, context: foxglove.Context | None = None):
-        self.params = params
+                 trajectory: NominalTrajectory | None = None, topics=GRAPH_TOPICS,
+                 context: foxglove.Context | None = None):
+        self.params, self.trajectory = params, trajectory or NominalTrajectory()
         self.scene_period_ns = round(1e9 / scene_rate)
         self.forward_period_ns = round(1e9 / forward_rate) if forward_rate > 0 else 0
         self._next_forward: dict[str, int] = {}  # topic -> the next stamp passed on
@@ -74,14 +80,12 @@ class LiveBridge:
         self.derived = {
             ERROR: foxglove.Channel(ERROR, schema=_object_schema("e1_rad", "e2_rad", "e3_m"),
                                     context=context),
-            COMMAND: foxglove.Channel(COMMAND, schema=_object_schema("Q1_Nm", "Q2_Nm", "Q3_N"),
-                                      context=context),
+            DRIVE: foxglove.Channel(DRIVE, schema=_object_schema("Q1_Nm", "Q2_Nm", "Q3_N"),
+                                    context=context),
             ADAPTATION: foxglove.Channel(ADAPTATION, schema={"type": "object"},
                                          context=context)}
         self._lock = threading.Lock()
         self._subscribed: dict[str, int] = {}  # channel topic -> subscribed clients
-        self._states: OrderedDict[int, tuple] = OrderedDict()  # stamp -> q
-        self.nominal = None  # the newest q^N
         self.next_scene_ns = 0
         self.scenes = 0
         self.undecodable = 0
@@ -127,20 +131,14 @@ class LiveBridge:
     def on_message(self, topic: str, data: bytes) -> None:
         try:
             stamp = stamp_ns(data)
+            due = self._due(topic, stamp)
             if topic == JOINT_STATES:
-                self._on_state(stamp, data)  # the scene has its own rate
-            if not self._due(topic, stamp):
+                self._on_state(stamp, data, due)  # the scene has its own rate
+            if not due:
                 return
             if topic in self.raw and self._active(topic):
                 self.raw[topic].log(data, log_time=stamp)
-            if topic == REFERENCE:
-                self._on_reference(stamp, data)
-            elif topic == JOINT_COMMANDS and self._active(COMMAND):
-                effort = decode_joint_state(data)[4]
-                if len(effort) == 3:
-                    self.derived[COMMAND].log({"Q1_Nm": effort[0], "Q2_Nm": effort[1],
-                                               "Q3_N": effort[2]}, log_time=stamp)
-            elif topic == INTERNALS and self._active(ADAPTATION):
+            if topic == INTERNALS and self._active(ADAPTATION):
                 _, names, values, _, _ = decode_joint_state(data)
                 self.derived[ADAPTATION].log(
                     {UNITS.get(n, n): v for n, v in zip(names[1:], values[1:])},
@@ -148,30 +146,25 @@ class LiveBridge:
         except (CdrError, IndexError, ValueError):
             self.undecodable += 1
 
-    def _on_state(self, stamp: int, data: bytes) -> None:
+    def _on_state(self, stamp: int, data: bytes, due: bool) -> None:
         scene_due = (stamp >= self.next_scene_ns or  # the next tick, or time went back
                      stamp < self.next_scene_ns - self.scene_period_ns) and self._active(SCENE)
-        if not scene_due and not self._active(ERROR):
+        error, drive = due and self._active(ERROR), due and self._active(DRIVE)
+        if not (scene_due or error or drive):
             return  # nothing needs this state decoded
-        q = decode_joint_state(data)[2]
+        _, _, q, _, effort = decode_joint_state(data)
         if len(q) != 3:
             raise ValueError("not the plant's three joints")
-        self._states[stamp] = q
-        while len(self._states) > _KEEP_STATES:
-            self._states.popitem(last=False)
+        nominal = self.trajectory.sample(stamp / 1e9)[0]
         if scene_due:
-            self.scene.log(scene(stamp, q, self.nominal, self.params), log_time=stamp)
+            self.scene.log(scene(stamp, q, nominal, self.params), log_time=stamp)
             self.next_scene_ns = stamp - stamp % self.scene_period_ns + self.scene_period_ns
             self.scenes += 1
             if self.time_callback is not None:
                 self.time_callback(stamp)
-
-    def _on_reference(self, stamp: int, data: bytes) -> None:
-        nominal = decode_joint_state(data)[2]
-        if len(nominal) != 3:
-            raise ValueError("not the plant's three joints")
-        self.nominal = nominal
-        q = self._states.get(stamp)
-        if q is not None and self._active(ERROR):
+        if error:
             self.derived[ERROR].log({"e1_rad": q[0] - nominal[0], "e2_rad": q[1] - nominal[1],
                                      "e3_m": q[2] - nominal[2]}, log_time=stamp)
+        if drive and len(effort) == 3:
+            self.derived[DRIVE].log({"Q1_Nm": effort[0], "Q2_Nm": effort[1],
+                                     "Q3_N": effort[2]}, log_time=stamp)

@@ -21,11 +21,8 @@ from foxglove.websocket import Capability
 from pkg_common.names import GRAPH_TOPICS
 from pkg_common.parameters import declare, refuse
 from pkg_common.runner import run_node
-from pkg_common.validation import (
-    ParameterError,
-    require_bool,
-    require_range,
-)
+from pkg_common.validation import ParameterError, require_bool, require_range
+from pkg_controllers.trajectory import NominalTrajectory
 from pkg_plant.params import PlantParams
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -38,11 +35,15 @@ PORT_MAX = 65535
 
 
 def defaults() -> dict:
-    exact = PlantParams()
+    exact, nominal = PlantParams(), NominalTrajectory()
     # port 0: any free port (the log line names it); scene_rate, forward_rate [Hz of sim
     # time]: scenes, and messages per topic passed on (0: every one); L1, L2 [m]: the links
+    # trajectory.*: the controller's nominal trajectory (its parameters of the same names), for
+    # the ghost and the tracking error
     return {"host": "127.0.0.1", "port": 8765, "scene_rate": 30.0, "forward_rate": 50.0,
-            "allow_publish": False, "L1": exact.L1, "L2": exact.L2}
+            "allow_publish": False, "L1": exact.L1, "L2": exact.L2,
+            **{f"trajectory.{k}": list(getattr(nominal, k))
+               for k in NominalTrajectory.__dataclass_fields__}}
 
 
 def configure(values: dict) -> dict:
@@ -59,6 +60,11 @@ def configure(values: dict) -> dict:
     for name in ("L1", "L2"):
         require_range(name, values[name], 1e-3, 1e3, "m")
     return values
+
+
+def trajectory(values: dict) -> NominalTrajectory:
+    return NominalTrajectory(**{k: tuple(values[f"trajectory.{k}"])
+                                for k in NominalTrajectory.__dataclass_fields__}).validate()
 
 
 class _Listener(foxglove.ServerListener):
@@ -91,7 +97,7 @@ class LiveViewNode(Node):
             "live_view's parameters are read at start-up; restart it to change them")))
         v = self._values
         self.bridge = LiveBridge(PlantParams(L1=v["L1"], L2=v["L2"]), v["scene_rate"],
-                                 v["forward_rate"])
+                                 v["forward_rate"], trajectory(v))
         self.client_channels: dict[tuple, str] = {}
         self._client_publishers: dict[str, object] = {}
         self._lock = threading.Lock()

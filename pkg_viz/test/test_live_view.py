@@ -72,7 +72,7 @@ def test_foxglove_watches_a_running_graph_through_the_live_view(ros_domain, tmp_
     assert channels["/scene"]["schemaName"] == "foxglove.SceneUpdate"
     assert channels["/derived/tracking_error"]["encoding"] == "json"
     assert seen["counts"]["/joint_states"] > 20 and seen["counts"]["/scene"] > 5  # 50 Hz, 30 Hz
-    assert seen["counts"]["/derived/command"] > 20
+    assert seen["counts"]["/derived/drive"] > 20
     assert set(seen["firstError"]) == {"e1_rad", "e2_rad", "e3_m"}
     # the scene's cart is where the state says, at the same stamp; at most one scene in each
     # 1/30 s of sim time (the viewer may miss states: it listens best effort)

@@ -11,8 +11,9 @@ from pathlib import Path
 from foxglove.messages import SceneUpdate
 from pkg_common.names import GRAPH_TOPICS, INTERNALS, JOINT_STATES, REFERENCE
 from pkg_common.wire import JointStateWire
+from pkg_controllers.trajectory import NominalTrajectory
 from pkg_plant.params import PlantParams
-from pkg_viz.bridge import ADAPTATION, ERROR, SCENE, LiveBridge
+from pkg_viz.bridge import ADAPTATION, DRIVE, ERROR, SCENE, LiveBridge
 from pkg_viz.scene import scene
 
 P = PlantParams()
@@ -57,10 +58,12 @@ def test_nothing_is_listened_to_until_a_client_watches_and_then_only_what_it_nee
     bridge = LiveBridge(P, 30.0)
     assert bridge.wanted() == set()
     bridge.subscribed(SCENE)
-    assert bridge.wanted() == {JOINT_STATES, REFERENCE}
+    assert bridge.wanted() == {JOINT_STATES}  # the ghost is q^N(t), computed here
     bridge.subscribed(ADAPTATION)
     bridge.subscribed("/plant/friction")
+    bridge.subscribed(REFERENCE)
     assert bridge.wanted() == {JOINT_STATES, REFERENCE, INTERNALS, "/plant/friction"}
+    bridge.unsubscribed(REFERENCE)
     bridge.unsubscribed(SCENE)
     bridge.unsubscribed(ADAPTATION)
     assert bridge.wanted() == {"/plant/friction"}
@@ -79,22 +82,26 @@ def test_scenes_come_at_the_display_rate_in_sim_time_and_bad_bytes_are_counted()
     assert bridge.undecodable == 2
 
 
-def test_the_tracking_error_is_the_state_minus_the_reference_of_the_same_stamp():
-    bridge = LiveBridge(P, 30.0)
-    bridge.subscribed(ERROR)
+def test_the_error_and_the_drive_come_from_the_state_and_the_controllers_nominal():
+    trajectory = NominalTrajectory(offset=(0.25, -0.5, 0.0), amplitude=(0.0, 0.0, 0.0))
+    bridge = LiveBridge(P, 30.0, trajectory=trajectory)
     logged = []
 
     class Sink:  # stands in for the channel
-        def log(self, message, log_time):
-            logged.append((log_time, message))
+        def __init__(self, name):
+            self.name = name
 
-    bridge.derived[ERROR] = Sink()
+        def log(self, message, log_time):
+            logged.append((self.name, log_time, message))
+
+    for name in (ERROR, DRIVE):
+        bridge.subscribed(name)
+        bridge.derived[name] = Sink(name)
     bridge.on_message(JOINT_STATES, FULL.encode(5_000_000, (0.5, -0.25, 0.125), (0.0,) * 3,
-                                                (0.0,) * 3))
-    bridge.on_message(REFERENCE, FULL.encode(5_000_000, (0.25, -0.5, 0.0), (0.0,) * 3,
-                                             (0.0,) * 3))
-    assert logged == [(5_000_000, {"e1_rad": 0.25, "e2_rad": 0.25, "e3_m": 0.125})]
-    json.dumps(logged[0][1])
+                                                (7.0, -8.0, 9.0)))
+    assert logged == [(ERROR, 5_000_000, {"e1_rad": 0.25, "e2_rad": 0.25, "e3_m": 0.125}),
+                      (DRIVE, 5_000_000, {"Q1_Nm": 7.0, "Q2_Nm": -8.0, "Q3_N": 9.0})]
+    json.dumps(logged[0][2])
 
 
 def test_the_layout_shows_only_channels_the_live_view_serves():
@@ -117,11 +124,11 @@ def test_forward_rate_passes_one_message_per_period_and_restarts_when_time_goes_
         def log(self, message, log_time):
             passed.append(log_time)
 
-    bridge.derived["/derived/command"] = Sink()
-    bridge.subscribed("/derived/command")
+    bridge.derived["/derived/drive"] = Sink()
+    bridge.subscribed("/derived/drive")
     for _replay in range(2):  # a bag looped: its stamps start again from 0
         for n in range(200):
-            bridge.on_message("/joint_commands", FULL.encode(n * 1_000_000, (0.0,) * 3,
-                                                             (0.0,) * 3, (1.0, 2.0, 3.0)))
+            bridge.on_message(JOINT_STATES, FULL.encode(n * 1_000_000, (0.0,) * 3,
+                                                        (0.0,) * 3, (1.0, 2.0, 3.0)))
     assert passed == [0, 20_000_000, 40_000_000, 60_000_000, 80_000_000, 100_000_000,
                       120_000_000, 140_000_000, 160_000_000, 180_000_000] * 2

@@ -18,7 +18,7 @@ const protobuf = require("protobufjs");
 const descriptor = require("protobufjs/ext/descriptor");
 
 const [url, subprotocol, seconds, publishTopic] = process.argv.slice(2);
-const WATCH = ["/joint_states", "/scene", "/derived/tracking_error", "/derived/command"];
+const WATCH = ["/joint_states", "/scene", "/derived/tracking_error", "/derived/drive"];
 
 function decoderFor(channel) {
   if (channel.encoding === "cdr" && channel.schemaEncoding === "ros2msg") {
