@@ -194,6 +194,7 @@ def metrics_row(result, spec: Spec, start: float) -> dict:
             else math.nan
     row["diverged"] = diverged_at is not None
     row["diverged_at"] = diverged_at
+    row["settled_from_s"] = float(start)  # the window used (points.jsonl; the report says it)
     for k in range(3):
         p = result.internals.get(f"p_hat_{k + 1}")
         row[f"p_hat_{k + 1}"] = float(p[-1]) if p is not None and len(p) else None

@@ -28,21 +28,41 @@ def _worst(rows, law, x_name, y_name, xs, ys, metric=METRIC):
     return table
 
 
-def _heatmap(ax, table, xs, ys, x_name, y_name, title, log=True, label="settled RMS e1 [rad]"):
-    shown = np.where(np.isinf(table), np.nan, table)
-    finite = shown[np.isfinite(shown)]
-    if log and finite.size:
-        shown = np.log10(shown)
+def color_range(tables, log=True) -> tuple[float, float] | None:
+    """One colour range for every table of a map (every law's): the same colour is the same
+    error in each. log10 of the values when ``log``."""
+    finite = np.concatenate([t[np.isfinite(t) & (t > 0 if log else True)].ravel()
+                             for t in tables])
+    if not finite.size:
+        return None
+    values = np.log10(finite) if log else finite
+    return float(values.min()), float(values.max())
+
+
+def _heatmap(ax, table, xs, ys, x_name, y_name, title, log=True, label="settled RMS e1 [rad]",
+             limits=None):
+    shown = np.where(np.isinf(table) | (table <= 0 if log else False), np.nan, table)
+    if log:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shown = np.log10(shown)
         label = "log10 " + label
-    image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis",
-                      extent=(-0.5, len(xs) - 0.5, -0.5, len(ys) - 0.5))
-    for i, j in zip(*np.nonzero(np.isinf(table))):
-        ax.text(j, i, "×", ha="center", va="center", color="red", fontsize=9)
-    ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=45, fontsize=7)
-    ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys], fontsize=7)
-    ax.set_xlabel(x_name)
-    ax.set_ylabel(y_name)
-    ax.set_title(title, fontsize=9)
+    vmin, vmax = limits if limits else (None, None)
+    image = ax.imshow(shown, origin="lower", aspect="auto", cmap="viridis", vmin=vmin,
+                      vmax=vmax, extent=(-0.5, len(xs) - 0.5, -0.5, len(ys) - 0.5))
+    small = len(xs) * len(ys) <= 144  # a value in each cell while it stays readable
+    for i, j in np.ndindex(table.shape):
+        if np.isinf(table[i, j]):
+            ax.text(j, i, "×", ha="center", va="center", color="red", fontsize=11)
+        elif small and np.isfinite(table[i, j]):
+            middle = (vmin + vmax) / 2 if limits else np.nanmean(shown)
+            ax.text(j, i, f"{table[i, j]:.1e}" if log else f"{table[i, j]:.2g}",
+                    ha="center", va="center", fontsize=7,
+                    color="black" if shown[i, j] > middle else "white")
+    ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs], rotation=45, fontsize=9)
+    ax.set_yticks(range(len(ys)), [f"{y:.3g}" for y in ys], fontsize=9)
+    ax.set_xlabel(x_name, fontsize=10)
+    ax.set_ylabel(y_name, fontsize=10)
+    ax.set_title(title, fontsize=10)
     plt.colorbar(image, ax=ax, label=label)
 
 
@@ -107,10 +127,13 @@ def maps(rows, spec, out: Path, marks=()) -> list[Path]:
             made.append(path)
             continue
         for x, y in itertools.combinations(axes, 2):
-            fig, ax = plt.subplots(figsize=(7, 5), layout="constrained")
+            fig, ax = plt.subplots(figsize=(8, 5.5), layout="constrained")
+            tables = [_worst(rows, other, x.name, y.name, list(x.values), list(y.values))
+                      for other in spec.laws]  # the colour range is every law's
             _heatmap(ax, _worst(rows, law, x.name, y.name, list(x.values), list(y.values)),
                      list(x.values), list(y.values), x.name, y.name,
-                     f"{law}, {spec.scenario} (× diverged; worst over other axes)")
+                     f"{law}, {spec.scenario} (× diverged; worst over other axes; one colour "
+                     "scale for all laws)", limits=color_range(tables))
             path = figures / f"{law}-{x.name.replace(':', '_')}-{y.name.replace(':', '_')}.png"
             fig.savefig(path, dpi=90)
             plt.close(fig)
@@ -130,10 +153,25 @@ def maps(rows, spec, out: Path, marks=()) -> list[Path]:
     return made
 
 
+def settled_window(spec) -> float:
+    """Where the settled window of a point starts [s]: the analysis's own rule (``settle``,
+    or the last half of a run no longer than it)."""
+    from pkg_analysis.metrics import settled_start
+
+    return settled_start(np.array([0.0, spec.duration]), spec.settle)
+
+
 def write_report(rows, spec, out: Path, command: str, marks=()) -> Path:
     figures = maps(rows, spec, out, marks)
+    used = sorted({round(r["settled_from_s"], 6) for r in rows if "settled_from_s" in r})
+    start = used[0] if len(used) == 1 else settled_window(spec)
+    window = f"t ≥ {start:g} s" + ("" if start == spec.settle else
+                                   f" (the last half: the runs are no longer than "
+                                   f"--settle {spec.settle:g} s)")
+    if len(used) > 1:  # a point that diverged early has the last half of what it ran
+        window += f"; from {used[0]:g} to {used[-1]:g} s over the points"
     lines = [f"# Robustness map: {spec.scenario}", "", f"`{command}`", "",
-             f"{len(rows)} points, {spec.duration} s each; settled window t ≥ {spec.settle} s; "
+             f"{len(rows)} points, {spec.duration} s each; settled window {window}; "
              f"a point whose |e| exceeds {spec.max_error} (or that leaves the plant's bounds) "
              "counts as diverged (× in the maps).", "", "| law | points | diverged | "
              "best settled RMS e1 [rad] | median |", "|---|---|---|---|---|"]

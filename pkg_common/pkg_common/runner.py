@@ -78,6 +78,13 @@ def batch_scheduling() -> str | None:
     return _schedule_threads(os.SCHED_BATCH, 0)
 
 
+def idle_scheduling() -> str | None:
+    """SCHED_IDLE for every thread of this process: it runs only on a core no other thread
+    wants (the live view: a watcher must never take CPU time from the graph it watches).
+    None, or why not."""
+    return _schedule_threads(os.SCHED_IDLE, 0)
+
+
 def fifo_scheduling(priority: int) -> str | None:
     """SCHED_FIFO at ``priority`` for every thread of this process (0: the default policy);
     None, or why not."""

@@ -20,7 +20,7 @@ import foxglove
 from foxglove.websocket import Capability
 from pkg_common.names import GRAPH_TOPICS
 from pkg_common.parameters import declare, refuse
-from pkg_common.runner import run_node
+from pkg_common.runner import idle_scheduling, run_node
 from pkg_common.validation import ParameterError, require_bool, require_range
 from pkg_controllers.trajectory import NominalTrajectory
 from pkg_plant.params import PlantParams
@@ -40,8 +40,9 @@ def defaults() -> dict:
     # time]: scenes, and messages per topic passed on (0: every one); L1, L2 [m]: the links
     # trajectory.*: the controller's nominal trajectory (its parameters of the same names), for
     # the ghost and the tracking error
+    # idle_scheduling: SCHED_IDLE, so that it runs only on CPU the graph leaves unused
     return {"host": "127.0.0.1", "port": 8765, "scene_rate": 30.0, "forward_rate": 50.0,
-            "allow_publish": False, "L1": exact.L1, "L2": exact.L2,
+            "allow_publish": False, "idle_scheduling": True, "L1": exact.L1, "L2": exact.L2,
             **{f"trajectory.{k}": list(getattr(nominal, k))
                for k in NominalTrajectory.__dataclass_fields__}}
 
@@ -57,6 +58,7 @@ def configure(values: dict) -> dict:
     if values["forward_rate"] != 0:
         require_range("forward_rate", values["forward_rate"], 0.1, 1e6, "Hz")
     require_bool("allow_publish", values["allow_publish"])
+    require_bool("idle_scheduling", values["idle_scheduling"])
     for name in ("L1", "L2"):
         require_range(name, values[name], 1e-3, 1e3, "m")
     return values
@@ -156,8 +158,22 @@ class LiveViewNode(Node):
                                f"{self.refused_from_clients} from clients refused")
 
 
+def own_process(context) -> LiveViewNode:
+    """The live view as the only node of its process: SCHED_IDLE for every thread it has
+    (the middleware's and the server's too) unless ``idle_scheduling:=false``."""
+    node = LiveViewNode(context=context)
+    if node._values["idle_scheduling"]:
+        problem = idle_scheduling()
+        if problem is not None:
+            node.get_logger().warn(f"live_view: keeps the default scheduling ({problem})")
+    return node
+
+
+own_process.NODE_NAME = LiveViewNode.NODE_NAME
+
+
 def main(args=None):
-    raise SystemExit(run_node(LiveViewNode, args))
+    raise SystemExit(run_node(own_process, args))
 
 
 if __name__ == "__main__":
