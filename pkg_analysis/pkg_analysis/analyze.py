@@ -94,7 +94,14 @@ def main(argv=None) -> int:
                         help="start of the settled window [s] (default 5)")
     parser.add_argument("--skip-damaged", action="store_true",
                         help="analyse a damaged bag without its damaged chunks (else refused)")
+    parser.add_argument("--animate", action="store_true",
+                        help="also <run>.gif (and .mp4 where ffmpeg exists) in OUT/figures")
+    parser.add_argument("--fps", type=float, default=15.0,
+                        help="frames per second of sim time in the animations (default 15)")
     args = parser.parse_args(argv)
+    if not 0.5 <= args.fps <= 100:
+        print(f"error: --fps {args.fps}: 0.5 to 100 frames a second", file=sys.stderr)
+        return 2
     try:
         if args.out.exists() and not args.out.is_dir():
             raise BagError(f"--out {args.out} exists and is not a folder")
@@ -103,9 +110,15 @@ def main(argv=None) -> int:
         except OSError as err:
             raise BagError(f"--out {args.out}: cannot create it ({err.strerror or err})") \
                 from None
-        summaries, path, _ = analyse(args.bags, args.out, not args.no_figures,
-                                     log=lambda m: print(m, file=sys.stderr),
-                                     settle=args.settle, skip_damaged=args.skip_damaged)
+        summaries, path, runs = analyse(args.bags, args.out, not args.no_figures,
+                                        log=lambda m: print(m, file=sys.stderr),
+                                        settle=args.settle, skip_damaged=args.skip_damaged)
+        if args.animate:
+            from .animation import animate
+
+            for name, run in runs.items():
+                for made in animate(run, args.out / "figures" / f"{name}.gif", fps=args.fps):
+                    print(f"animation: {made}", file=sys.stderr)
     except BagError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -103,12 +103,14 @@ def forces(run, path: Path, settle_start: float | None = None) -> Path:
                     label="disturbance")
             shown.append(run.disturbance[:, k])
         limits = _clipped_range(run.t, *shown)
-        peak = np.nanmax(np.abs(run.effort[:, k])) if len(run.t) else np.nan
-        if limits is not None and np.isfinite(peak) and not limits[0] <= peak <= limits[1]:
-            at = run.t[int(np.nanargmax(np.abs(run.effort[:, k])))]
+        start = run.t < min(TRANSIENT, run.t[-1] / 2) if len(run.t) else run.t
+        values = run.effort[start, k]
+        if limits is not None and np.isfinite(values).any() and (
+                np.nanmin(values) < limits[0] or np.nanmax(values) > limits[1]):
+            i = int(np.nanargmax(np.abs(values)))
             ax.set_ylim(*limits)
-            ax.annotate(f"start transient clipped: |Q{k + 1}| peaks at {peak:.3g} "
-                        f"{FORCE_UNITS[k]} at t = {at:.3f} s", (0.01, 0.04),
+            ax.annotate(f"start transient clipped: Q{k + 1} reaches {values[i]:.3g} "
+                        f"{FORCE_UNITS[k]} at t = {run.t[start][i]:.3f} s", (0.01, 0.04),
                         xycoords="axes fraction", fontsize=7, color="dimgrey")
         ax.set_ylabel(f"{JOINT_NAMES[k]} [{FORCE_UNITS[k]}]")
         ax.legend(fontsize=7, loc="upper right")

@@ -1,0 +1,110 @@
+"""An animation of a run: the cart and both pendulums moving in real time (frames decimated to
+``fps``), the nominal pose q^N as a faint ghost, time and tracking error in a corner. GIF
+always (Pillow, which matplotlib brings); MP4 too where ffmpeg is on PATH.
+
+The geometry is the plant's own (:func:`pkg_plant.model.positions`), as in the live view's 3D
+scene: the cart at q3 on its rail, bob i at (q3 + L_i cos q_i, -L_i sin q_i).
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+from pkg_plant.model import positions  # noqa: E402
+from pkg_plant.params import PlantParams  # noqa: E402
+
+CART = (0.8, 0.35)  # [m] drawn width and height
+CART_COLOR = "#1f3fbf"
+LINK_COLORS = ("#d9541e", "#2a9d4a")
+FPS = 15
+
+
+def frame_times(t: np.ndarray, fps: float) -> np.ndarray:
+    """Indices into ``t`` of the frames: one per 1/fps of sim time, from the first state."""
+    if len(t) == 0:
+        return np.array([], dtype=int)
+    wanted = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)
+    return np.minimum(np.searchsorted(t, wanted), len(t) - 1)
+
+
+class _Pendulum:
+    """The drawn artists of one pose (the state, or the ghost)."""
+
+    def __init__(self, ax, alpha: float, zorder: int):
+        self.cart = Rectangle((0, 0), *CART, color=CART_COLOR, alpha=alpha, zorder=zorder)
+        ax.add_patch(self.cart)
+        self.links = [ax.plot([], [], "-", color=c, lw=3, alpha=alpha, zorder=zorder)[0]
+                      for c in LINK_COLORS]
+        self.bobs = [ax.plot([], [], "o", color=c, ms=m, alpha=alpha, zorder=zorder)[0]
+                     for c, m in zip(LINK_COLORS, (13, 11))]
+
+    def set(self, q, params: PlantParams) -> list:
+        pivot, *bobs = positions(q, params)
+        self.cart.set_xy((pivot[0] - CART[0] / 2, -CART[1] / 2))
+        for link, bob_artist, bob in zip(self.links, self.bobs, bobs):
+            link.set_data([pivot[0], bob[0]], [pivot[1], bob[1]])
+            bob_artist.set_data([bob[0]], [bob[1]])
+        return [self.cart, *self.links, *self.bobs]
+
+
+def _axes(ax, run, params: PlantParams, title: str):
+    reach = max(params.L1, params.L2)
+    finite = run.q[np.isfinite(run.q[:, 2]), 2]
+    low, high = (finite.min(), finite.max()) if finite.size else (0.0, 0.0)
+    ax.set_xlim(low - reach - 0.6, high + reach + 0.6)
+    ax.set_ylim(-reach - 0.6, reach * 0.5)
+    ax.set_aspect("equal")
+    ax.axhline(-CART[1] / 2, color="grey", lw=2, zorder=0)  # the rail
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("height [m]")
+    ax.set_title(title, fontsize=10)
+    text = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize=8,
+                   family="monospace")
+    return _Pendulum(ax, 1.0, 3), _Pendulum(ax, 0.2, 2), text
+
+
+def animate(runs, path: Path, params: PlantParams | None = None, fps: float = FPS) -> list[Path]:
+    """``runs`` (one RunData, or several side by side, on the shortest run's time) ->
+    ``path`` (.gif), and the same as .mp4 where ffmpeg exists; returns the files made."""
+    runs = list(runs) if isinstance(runs, (list, tuple)) else [runs]
+    params = params or PlantParams()
+    shortest = min(runs, key=lambda r: len(r.t))
+    frames = frame_times(shortest.t, fps)
+    if not len(frames):
+        raise ValueError(f"{shortest.name}: no states to animate")
+    fig, axes = plt.subplots(1, len(runs), figsize=(5.2 * len(runs), 4.2), layout="constrained",
+                             squeeze=False)
+    drawn = [_axes(ax, run, params, f"{run.name} ({run.law or 'law?'})")
+             for ax, run in zip(axes[0], runs)]
+
+    def draw(k):
+        artists = []
+        for run, (state, ghost, text) in zip(runs, drawn):
+            i = min(frames[k], len(run.t) - 1)
+            artists += state.set(run.q[i], params)
+            if np.all(np.isfinite(run.q_nominal[i])):
+                artists += ghost.set(run.q_nominal[i], params)
+            e = np.abs(run.error[i])
+            text.set_text(f"t = {run.t[i]:6.2f} s\n|e1| = {e[0]:.1e} rad\n"
+                          f"|e2| = {e[1]:.1e} rad\n|e3| = {e[2]:.1e} m")
+            artists.append(text)
+        return artists
+
+    movie = FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    path = Path(path).with_suffix(".gif")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    movie.save(path, writer=PillowWriter(fps=fps), dpi=80)
+    made = [path]
+    if shutil.which("ffmpeg"):
+        movie.save(path.with_suffix(".mp4"), writer=FFMpegWriter(fps=fps), dpi=80)
+        made.append(path.with_suffix(".mp4"))
+    plt.close(fig)
+    return made
