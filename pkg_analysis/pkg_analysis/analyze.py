@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 from pkg_common.scripts import script_name
+from pkg_mcap.bag_files import custom_data
 from pkg_mcap.reader import BagError, read_bag
 
 from . import figures, metrics, report
@@ -51,6 +52,7 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
         warnings.append(f"warning: {path} has no /controller/reference; the tracking error is "
                         f"measured against {run.nominal_source}")
     summary = metrics.summarize(run, settle)
+    run.provenance = custom_data(path)
     figs = figures.all_figures(run, out / "figures", metrics.settled_start(run.t, settle)) \
         if make_figures else None
     return name, run, summary, figs, warnings, time.monotonic() - started
@@ -76,10 +78,12 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
         summaries.append(summary)
         if make_figures:
             figs[name] = run_figs
-        log(f"analysed {name}: {len(run.t)} states in {seconds:.2f} s")
+        log(f"analysed {name}: {len(run.t)} states in {seconds:.2f} s; "
+            f"{report.provenance_line(run.provenance)}")
     if make_figures and len(summaries) > 1:
         figs["comparison"] = figures.comparison(summaries, out / "figures" / "comparison.png")
-    report_path = report.write_report(summaries, figs, out, title, extra, settle)
+    report_path = report.write_report(summaries, figs, out, title, extra, settle,
+                                      {name: run.provenance for name, run in runs.items()})
     return summaries, report_path, runs
 
 

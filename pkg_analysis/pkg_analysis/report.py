@@ -55,9 +55,38 @@ def truth_line() -> str:
             "rough model M̂=2.5, m̂1=2.4, m̂2=1.2.")
 
 
+PROVENANCE_KEYS = (("scenario", "scenario"), ("law", "law"), ("sync", "sync mode"),
+                   ("duration", "duration [s]"), ("lab_version", "lab version (git)"),
+                   ("started", "started (UTC)"), ("ros_distro", "ROS distro"),
+                   ("machine", "machine"), ("command", "command"))
+
+
+def provenance_line(data: dict) -> str:
+    """One line: how a run was made (its bag's custom_data)."""
+    if not data:
+        return "made by: unknown (the bag has no provenance: another tool, or an older lab)"
+    return (f"made by: {data.get('scenario', '?')} / {data.get('law', '?')} / "
+            f"{data.get('sync', '?')}, {data.get('duration', '?')} s, lab "
+            f"{data.get('lab_version', '?')[:19]}, started {data.get('started', '?')}")
+
+
+def provenance_section(data: dict) -> list[str]:
+    if not data:
+        return [provenance_line(data), ""]
+    lines = ["| made by | |", "|---|---|"]
+    lines += [f"| {label} | `{data[key]}` |" for key, label in PROVENANCE_KEYS if key in data]
+    params = [k for k in sorted(data) if k.startswith("parameters.")]
+    if params:
+        lines += ["", "<details><summary>every node's parameters</summary>", ""]
+        lines += [f"- `{k[11:]}`: `{data[k]}`" for k in params]
+        lines += ["", "</details>"]
+    return lines + [""]
+
+
 def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
-                 extra: str = "", settle: float = 5.0) -> Path:
-    """figures: run name -> list of PNG paths (relative links are written)."""
+                 extra: str = "", settle: float = 5.0, provenances: dict | None = None) -> Path:
+    """figures: run name -> list of PNG paths (relative links are written); provenances:
+    run name -> its bag's custom_data."""
     starts = sorted({s.get("settled_from_s", settle) for s in summaries})
     window = ", ".join(f"{x:g}" for x in starts)
     lines = [f"# {title}", "", truth_line(), "", extra, "", "## Metrics", "", table(summaries),
@@ -69,6 +98,8 @@ def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
         lines += [f"![RMS tracking error per run]({figures['comparison'].name})", ""]
     for s in summaries:
         lines += [f"## {s['run']}", ""]
+        if provenances is not None:
+            lines += provenance_section(provenances.get(s["run"], {}))
         lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures.get(s["run"], [])]
         lines.append("")
     path = folder / "report.md"

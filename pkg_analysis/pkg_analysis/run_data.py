@@ -29,6 +29,7 @@ class RunData:
     nominal_source: str = "/controller/reference"  # where q^N comes from
     switches: list = field(default_factory=list)  # events.Switch: law switches
     outages: list = field(default_factory=list)  # events.Outage: from the plant's log
+    provenance: dict = field(default_factory=dict)  # the bag's custom_data: how it was made
 
     @property
     def error(self) -> np.ndarray:

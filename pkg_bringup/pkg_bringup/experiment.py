@@ -47,6 +47,7 @@ from pkg_common.scripts import script_name
 
 from .checks import ExperimentError, node_values, parse_overrides, prepare_out, scenario_file
 from .placement import HOSTS_ENVIRONMENT, host_commands, placement
+from .provenance import provenance, repeat
 from .verdict import Verdict, judge
 
 EXIT_BAD_PARAMETER = 2
@@ -153,6 +154,7 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
     # max_publishers: one publisher per topic in this graph; more is a mixed bag.
     commands = {"recorder": ["pkg_mcap.recorder_node", *common,
                              *p("recorder", output=out, topics=topics, max_publishers=1,
+                                provenance_file=out / "logs" / "provenance.json",
                                 sim_clock="true" if lockstep else "false",
                                 **({} if lockstep else {"drain_period": REALTIME_DRAIN_PERIOD}))],
                 "controller": ["pkg_controllers.controller_node", *common,
@@ -203,11 +205,14 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
                               "own; drop --compose")
     commands = build_commands(scenario, law, sync, duration, out, extra, view_port)
     groups = placement(hosts, list(commands)) if hosts else []
+    prov = provenance(scenario, law, sync, duration,
+                      node_values(scenario, law, sync, duration, extra or {}),
+                      compose=compose, hosts=hosts, view=view_port)
     lock = claim_domain(domain)
     try:
         if not groups:
             return _run_locked(scenario, law, sync, duration, out, lock.domain, commands, log,
-                               compose)
+                               compose, prov=prov)
         try:
             network = HostNetwork(len(groups)).__enter__()
         except HostsError as err:
@@ -219,7 +224,7 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
                 f"{host.address} ({', '.join(group)})"
                 for host, group in zip(network.hosts, groups)) + ", UDP only")
             result = _run_locked(scenario, law, sync, duration, out, lock.domain, commands,
-                                 log, compose, where)
+                                 log, compose, where, prov)
             if (out / "logs").is_dir():  # what crossed each host's wire
                 (out / "logs" / "hosts.json").write_text(json.dumps(
                     [{"address": host.address, "nodes": group, "eth0": host.traffic(),
@@ -257,13 +262,12 @@ def claim_domain(domain: int | None) -> DomainLock:
 
 
 def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compose,
-                where=None):
+                where=None, prov=None):
     created = prepare_out(out)
     logs = out / "logs"
     try:
         logs.mkdir(parents=True, exist_ok=True)
-        (logs / ".writable").touch()
-        (logs / ".writable").unlink()
+        (logs / "provenance.json").write_text(json.dumps(prov or {}, indent=1) + "\n")
     except OSError as err:
         if created:
             shutil.rmtree(out, ignore_errors=True)
@@ -353,10 +357,13 @@ def parse_args(argv):
     parser = argparse.ArgumentParser(
 
         prog=script_name(), description=__doc__.split("\n\n")[0].replace("\n", " "))
-    parser.add_argument("--scenario", required=True, help=", ".join(scenarios()))
-    parser.add_argument("--law", required=True, help=", ".join(law_names()))
-    parser.add_argument("--sync", default="lockstep", choices=("lockstep", "realtime"))
-    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--scenario", help=", ".join(scenarios()))
+    parser.add_argument("--law", help=", ".join(law_names()))
+    parser.add_argument("--sync", default=None, choices=("lockstep", "realtime"))
+    parser.add_argument("--duration", type=float, default=None, help="s (default 20)")
+    parser.add_argument("--from-bag", type=Path, default=None, metavar="BAG",
+                        help="repeat the run recorded in BAG (its scenario, law, sync, "
+                        "duration and parameters; any option given here wins)")
     parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("--domain", type=int, default=None)
     parser.add_argument("--compose", action="store_true",
@@ -372,7 +379,10 @@ def parse_args(argv):
                         "3) and exit")
     parser.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
                         help="override one node's parameter, e.g. controller:fpt_svd.K:=10.0")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.from_bag is None and (args.scenario is None or args.law is None):
+        parser.error("--scenario and --law are required (or --from-bag BAG)")
+    return args
 
 
 def _preload_analysis() -> None:
@@ -385,6 +395,18 @@ def _preload_analysis() -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    recorded = {}
+    if args.from_bag is not None:
+        try:
+            scenario, law, sync, duration, recorded = repeat(args.from_bag)
+        except ExperimentError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return EXIT_BAD_PARAMETER
+        args.scenario, args.law = args.scenario or scenario, args.law or law
+        args.sync = args.sync or sync
+        args.duration = args.duration if args.duration is not None else duration
+    args.sync = args.sync or "lockstep"
+    args.duration = args.duration if args.duration is not None else 20.0
     out = args.out or Path("runs") / f"{args.scenario}-{args.law}"
     # after the nodes' own start-up, which it would slow down
     preload = threading.Timer(1.5, _preload_analysis)
@@ -392,6 +414,8 @@ def main(argv=None) -> int:
     preload.start()
     try:
         extra = parse_overrides(args.param)
+        for node, values in recorded.items():  # the bag's, then --param's
+            extra[node] = values | extra.get(node, {})
         if args.print_commands:
             commands = build_commands(args.scenario, args.law, args.sync, args.duration, out,
                                       extra)

@@ -194,3 +194,32 @@ def _read_sqlite(folder: Path) -> McapContents:
         raise BagError(f"{folder}: cannot read this SQLite3 bag ({err})") from None
     out.footer = True  # a closed database is whole
     return out
+
+
+def custom_data(path) -> dict:
+    """How a bag was made: metadata.yaml's ``custom_data``, else the MCAP metadata record
+    ``adaptive_control_lab.provenance`` of its first file (a file alone, or a bag whose
+    metadata.yaml is lost); {} when it has neither."""
+    from mcap.reader import make_reader
+
+    from .bag_writer import PROVENANCE
+
+    path = Path(path)
+    meta = path / "metadata.yaml"
+    if path.is_dir() and meta.is_file():
+        try:
+            info = (yaml.safe_load(meta.read_text()) or {}).get("rosbag2_bagfile_information")
+        except yaml.YAMLError:
+            info = None
+        if isinstance(info, dict) and info.get("custom_data"):
+            return {str(k): str(v) for k, v in info["custom_data"].items()}
+    files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
+    for file in files[:1]:
+        try:
+            with open(file, "rb") as handle:
+                for record in make_reader(handle).iter_metadata():
+                    if record.name == PROVENANCE:
+                        return dict(record.metadata)
+        except Exception:  # noqa: BLE001 - a damaged file says nothing; read_bag reports it
+            return {}
+    return {}

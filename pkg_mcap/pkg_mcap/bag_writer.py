@@ -38,8 +38,11 @@ def qos_dict(reliable: bool = True, transient_local: bool = False, depth: int = 
             "avoid_ros_namespace_conventions": False}
 
 
+PROVENANCE = "adaptive_control_lab.provenance"  # the MCAP metadata record's name
+
+
 def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None,
-                      files=None) -> dict:
+                      files=None, custom_data: dict | None = None) -> dict:
     """metadata.yaml (rosbag2 version 9) of a bag; ``topics``: (name, type, offered QoS
     profiles, type hash, message count) each; ``files``: (name, start, end, count) of each of
     its files, by default ``file_name`` alone with the whole bag."""
@@ -60,7 +63,7 @@ def metadata_document(file_name: str, topics, start_ns: int, end_ns: int | None,
         "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
                    "duration": {"nanoseconds": (end - start) if end is not None else 0},
                    "message_count": n} for name, start, end, n in files],
-        "custom_data": {}, "ros_distro": ROS_DISTRO}}
+        "custom_data": dict(custom_data or {}), "ros_distro": ROS_DISTRO}}
 
 
 @dataclass
@@ -93,8 +96,13 @@ class BagWriter:
 
     def __init__(self, folder, stream: io.BufferedIOBase | None = None,
                  chunk_size: int = 4 * 1024 * 1024, compression: str = "zstd",
-                 max_bag_size: int = 0, max_bag_duration: float = 0.0):
-        """Write into ``folder`` (created; must not hold a bag), or into ``stream`` only."""
+                 max_bag_size: int = 0, max_bag_duration: float = 0.0,
+                 custom_data: dict | None = None):
+        """Write into ``folder`` (created; must not hold a bag), or into ``stream`` only.
+        ``custom_data`` (str -> str): how the run was made, in metadata.yaml's
+        ``custom_data`` and as the MCAP metadata record ``PROVENANCE`` at the start of every
+        file (so a file alone, or a bag whose recorder was killed, still says it)."""
+        self.custom_data = {str(k): str(v) for k, v in (custom_data or {}).items()}
         self.folder = Path(folder) if folder is not None else None
         kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                  "none": CompressionType.NONE}
@@ -128,6 +136,8 @@ class BagWriter:
         self.writer = Writer(stream, chunk_size=self._chunk_size, compression=self._compression,
                              enable_data_crcs=True)  # readers check the data section too
         self.writer.start(profile="ros2", library="pkg_mcap")
+        if self.custom_data:
+            self.writer.add_metadata(PROVENANCE, self.custom_data)
         self.writer.flush()  # the magic and header reach the file now, not with the first chunk
         self._schemas: dict[str, int] = {}
         self._file = [None, None, 0]  # this file's first and last log time, message count
@@ -226,7 +236,7 @@ class BagWriter:
         current = [] if self.closed else [(self.file_name, self._file[0] or 0, self._file[1],
                                            self._file[2])]
         return metadata_document(self.file_name, topics, self.start_ns or 0, self.end_ns,
-                                 self.files + current)
+                                 self.files + current, self.custom_data)
 
     def _write_metadata(self) -> None:
         tmp = self.folder / "metadata.yaml.tmp"

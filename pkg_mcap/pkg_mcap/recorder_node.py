@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import errno
 import importlib
+import json
 import os
 import time
 from datetime import datetime
@@ -97,7 +98,23 @@ def parameters() -> dict:
     return {"output": "", "topics": [""], "compression": "zstd", "flush_period": 1.0,
             "discovery_period": 0.05, "chunk_size": 4 * 1024 * 1024, "sim_clock": False,
             "drain_period": 0.02, "batch_scheduling": True, "max_publishers": 0,
-            "max_bag_size": 0, "max_bag_duration": 0.0}
+            "max_bag_size": 0, "max_bag_duration": 0.0, "provenance_file": ""}
+
+
+def read_provenance(path: str) -> dict:
+    """``provenance_file``: a JSON object of strings (run_experiment writes it), for the
+    bag's custom_data; '' for none. Raises ParameterError naming what is wrong."""
+    if not path:
+        return {}
+    try:
+        document = json.loads(Path(path).read_text())
+    except OSError as err:
+        raise ParameterError("provenance_file", path, err.strerror or str(err)) from None
+    except ValueError as err:
+        raise ParameterError("provenance_file", path, f"not JSON ({err})") from None
+    if not isinstance(document, dict):
+        raise ParameterError("provenance_file", path, "must hold one JSON object")
+    return {str(k): v if isinstance(v, str) else json.dumps(v) for k, v in document.items()}
 
 
 class RecorderNode(Node):
@@ -126,10 +143,11 @@ class RecorderNode(Node):
             raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
         output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         self.wanted = {t for t in v["topics"] if t}
+        custom = read_provenance(v["provenance_file"])
         try:
             self.bag = BagWriter(Path(output), compression=v["compression"],
                                  chunk_size=v["chunk_size"], max_bag_size=v["max_bag_size"],
-                                 max_bag_duration=v["max_bag_duration"])
+                                 max_bag_duration=v["max_bag_duration"], custom_data=custom)
         except (FileExistsError, OSError) as err:
             raise ParameterError("output", output, str(err)) from None
         self.subscriptions_by_topic = {}
