@@ -64,7 +64,8 @@ class ControllerNode(Node):
         if self._values["fifo_priority"]:
             apply_fifo_priority(self, self._values["fifo_priority"])
         self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
-                                self._values["nominal_dt"], self._values["observe_applied"])
+                                self._values["nominal_dt"], self._values["observe_applied"],
+                                self._values["switch_blend"])
         self.refused = 0
         self._max_error = self._values["max_error"]
         self.done = Future()  # only a failure completes it: the plant ends a good run
@@ -95,7 +96,7 @@ class ControllerNode(Node):
         self._values, self.config = values, config
         self._max_error = values["max_error"]
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"],
-                            values["observe_applied"])
+                            values["observe_applied"], values["switch_blend"])
         return accept()
 
     def _poll_sources(self) -> None:

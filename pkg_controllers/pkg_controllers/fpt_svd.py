@@ -117,6 +117,15 @@ class FptSvd:
         self.out_of_region_count = 0
         self.last_effort = None
 
+    def seed(self, effort, previous_qd, previous_law=None) -> None:
+        """Taking over from another law (bumpless switch): continue the iteration from the
+        x that the affine model maps the last command to, and measure the first response
+        against the previous state's q̇, as if this law had sent that command."""
+        gains = self.config.gains
+        self.x = tuple((f - gains.model_offset) / gains.model_gain for f in effort)
+        self.last_effort = tuple(effort)
+        self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
+
     def observe_applied(self, effort) -> None:
         """The drive that acted over the last period (the state's effort); see the module doc."""
         if self.x is None or tuple(effort) == self.last_effort:

@@ -30,14 +30,23 @@ class Answer(NamedTuple):  # a NamedTuple: built every step, cheaper than a froz
 
 class LawRunner:
     """``observe_applied``: hand the law the drive the plant applied (its ``observe_applied``,
-    where it has one) before each update; off, the law sees only its own commands."""
+    where it has one) before each update; off, the law sees only its own commands.
+
+    A law switch (:meth:`replace`) is bumpless: the new law is restarted from the state and,
+    where it has ``seed(effort, previous_qd, previous_law)``, seeded from the last command
+    (FPT/SVD and RFPT continue their iteration from it, Slotine-Li takes the previous law's
+    p̂ where it has one); then for ``switch_blend`` seconds both laws run on every state and
+    the command goes linearly from the old law's to the new one's (internal ``switch_blend``,
+    0 to 1)."""
 
     def __init__(self, law, effort_limit: float = 1.0e5, nominal_dt: float = 0.001,
-                 observe_applied: bool = True):
+                 observe_applied: bool = True, switch_blend: float = 0.0):
         self.law, self.effort_limit, self.nominal_dt = law, effort_limit, nominal_dt
-        self.observe_applied = observe_applied
+        self.observe_applied, self.switch_blend = observe_applied, switch_blend
         self._observe = self._observer(law)
-        self._pending = None  # (law, effort_limit, nominal_dt, observe), taken at the next state
+        self._pending = None  # (law, effort_limit, nominal_dt, observe, blend): the next state
+        self._blend = None  # (old law, its observer, start [ns], length [ns]) while blending
+        self._last_qd = None
         self._needs_reset = True
         self.last: Answer | None = None
         self.counts = {"answered": 0, "repeated": 0, "out_of_region": 0}
@@ -46,9 +55,9 @@ class LawRunner:
         return getattr(law, "observe_applied", None) if self.observe_applied else None
 
     def replace(self, law, effort_limit: float, nominal_dt: float,
-                observe_applied: bool = True) -> None:
+                observe_applied: bool = True, switch_blend: float = 0.0) -> None:
         """Switch to ``law`` (and limits) at the next state, restarted from it."""
-        self._pending = (law, effort_limit, nominal_dt, observe_applied)
+        self._pending = (law, effort_limit, nominal_dt, observe_applied, switch_blend)
 
     def answer(self, stamp_ns: int, q, qd, applied=None) -> Answer:
         last = self.last
@@ -57,17 +66,21 @@ class LawRunner:
             return Answer(stamp_ns, last.effort, last.output, repeated=True)
         t = stamp_ns / 1e9
         notes = ()
+        previous = None
         if self._pending is not None:
-            old = self.law.name
-            (self.law, self.effort_limit, self.nominal_dt, self.observe_applied), \
-                self._pending = self._pending, None
+            previous = self.law
+            (self.law, self.effort_limit, self.nominal_dt, self.observe_applied,
+             self.switch_blend), self._pending = self._pending, None
             self._observe = self._observer(self.law)
             self._needs_reset = True
-            notes += (("info", f"controller: {old} -> {self.law.name} at t={t:.3f} s"),)
+            notes += (("info", f"controller: {previous.name} -> {self.law.name} at "
+                               f"t={t:.3f} s"),)
         dt = self.nominal_dt
         if self._needs_reset or last is None:
             self.law.reset(t, q, qd)
             self._needs_reset = False
+            if previous is not None and last is not None:
+                self._bumpless(previous, last, stamp_ns)
         elif stamp_ns <= last.stamp_ns:
             notes += (("warn", f"state stamp went back in time ({stamp_ns} ns); "
                                "restarting the law"),)
@@ -77,6 +90,9 @@ class LawRunner:
             if applied is not None and self._observe is not None:
                 self._observe(applied)
         out = self.law.update(t, dt, q, qd)
+        if self._blend is not None:
+            out = self._blended(out, stamp_ns, t, dt, q, qd, applied)
+        self._last_qd = qd
         if all(map(math.isfinite, out.effort)):  # checked first: clipping turns NaN into -limit
             effort, _ = saturate(out.effort, self.effort_limit)
         else:
@@ -92,3 +108,29 @@ class LawRunner:
         self.counts["answered"] += 1
         self.last = Answer(stamp_ns, effort, out, False, notes)
         return self.last
+
+    def _bumpless(self, previous, last: Answer, stamp_ns: int) -> None:
+        """At a switch: seed the new law from the last command; start the blend."""
+        seed = getattr(self.law, "seed", None)
+        if seed is not None:
+            seed(last.effort, self._last_qd, previous)
+        self._blend = None
+        if self.switch_blend > 0 and previous is not self.law:
+            self._blend = (previous, self._observer(previous), stamp_ns,
+                           round(self.switch_blend * 1e9))
+
+    def _blended(self, out: LawOutput, stamp_ns: int, t: float, dt: float, q, qd, applied):
+        """(1 - w) the old law's command + w the new one's, w = elapsed / switch_blend."""
+        old, observe, start, length = self._blend
+        weight = (stamp_ns - start) / length
+        if not 0 <= weight < 1:
+            self._blend = None
+            return out
+        if applied is not None and observe is not None and stamp_ns > start:
+            observe(applied)
+        before = old.update(t, dt, q, qd).effort
+        if not all(map(math.isfinite, before)):
+            self._blend = None  # the old law gave up: the new one alone
+            return out
+        effort = tuple((1 - weight) * a + weight * b for a, b in zip(before, out.effort))
+        return out._replace(effort=effort, internals={**out.internals, "switch_blend": weight})

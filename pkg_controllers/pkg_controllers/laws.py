@@ -32,6 +32,7 @@ from pkg_common.validation import (
     require_choice,
     require_nonnegative,
     require_positive,
+    require_range,
 )
 from pkg_plant.params import MODELS, PlantParams
 
@@ -178,9 +179,12 @@ def defaults() -> dict:
     # (0 = no check); the sweeps call a point diverged at the same 1 rad.
     # observe_applied: the law hears the drive the plant applied (FPT/SVD, RFPT continue their
     # iteration from it: a held, clipped or delayed command); false, its own commands only.
+    # switch_blend [s]: after a law switch at run time both laws run and the command goes
+    # from the old law's to the new one's over this long (0: at once); the new law is seeded
+    # from the last command (pkg_controllers.law_runner)
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
               "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": "",
-              "observe_applied": True}
+              "observe_applied": True, "switch_blend": 0.5}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():
@@ -196,6 +200,7 @@ def configure(values: dict) -> ControllerConfig:
     require_positive("effort_limit", values["effort_limit"])
     require_positive("nominal_dt", values["nominal_dt"])
     require_nonnegative("max_error", values.get("max_error", 0.0))
+    require_range("switch_blend", values.get("switch_blend", 0.0), 0.0, 10.0, "s")
     check_fifo_priority(values.get("fifo_priority", 0))  # the node's, not the law's
     configs = {}
     try:

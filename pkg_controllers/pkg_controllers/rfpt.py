@@ -83,6 +83,13 @@ class Rfpt:
         self.x = None
         self.last_effort = None
 
+    def seed(self, effort, previous_qd, previous_law=None) -> None:
+        """Taking over from another law: as FPT/SVD, continue from the last command's x."""
+        g = self.gains
+        self.x = tuple((f - g.model_offset) / g.model_gain for f in effort)
+        self.last_effort = tuple(effort)
+        self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
+
     def observe_applied(self, effort) -> None:
         """As FPT/SVD: a held or clipped drive sets x to what the affine model maps it to."""
         if self.x is not None and tuple(effort) != self.last_effort:

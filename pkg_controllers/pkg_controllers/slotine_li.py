@@ -10,6 +10,7 @@ with p = [m1, m2, M + m1 + m2]. ``adapt=False`` holds p̂ at its initial value
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from pkg_common.validation import require_choice, require_positive, require_vector
@@ -60,6 +61,14 @@ class SlotineLi:
 
     def reset(self, t: float, q, qd) -> None:
         self.p_hat = tuple(model.parameter_vector(self.config.estimate).tolist())
+
+    def seed(self, effort, previous_qd, previous_law=None) -> None:
+        """Taking over from another law: keep its p̂ where it has one (every Slotine-Li
+        variant adapts the same p = [m1, m2, M + m1 + m2], eq (13)); the command itself is
+        a function of the state and p̂, so the switch blend smooths the rest."""
+        p_hat = getattr(previous_law, "p_hat", None)
+        if p_hat is not None and len(p_hat) == 3 and all(map(math.isfinite, p_hat)):
+            self.p_hat = tuple(float(v) for v in p_hat)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         cfg, lam, kd = self.config, self.config.gains.Lambda, self.config.gains.kd
