@@ -89,6 +89,9 @@ def main(argv=None) -> int:
         return _run_plan(args, plan, laws, compose, pool)
 
 
+ANIMATION_FPS = 10  # 200 frames for the 20 s runs: 10-20 s to draw on two cores
+
+
 def _ignore_sigint() -> None:
     """The analysis worker: Ctrl-C is the study's to handle, not the worker's."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -137,6 +140,16 @@ def _run_plan(args, plan, laws, compose, pool) -> int:
                "settled TV of Q1, Q2 / whether p̂ stays physical (every mass estimate > 0 over "
                "the whole run; – for a law without p̂).\n\n"
                + report.what_fixes_what(summaries, runs) + "\n")
+    pair = [runs.get(f"friction-{law}") for law in ("slotine_li", "fpt_svd")]
+    if all(pair):  # one animation a reader can watch: the two laws under friction
+        from pkg_analysis.animation import animate
+
+        movie = animate(pair, args.out / "figures" / "friction-slotine_li-fpt_svd.gif",
+                        fps=ANIMATION_FPS)[0]
+        header += ("\n## Watch it\n\nSlotine–Li (left) and FPT/SVD (right) under friction, "
+                   f"in real time ({ANIMATION_FPS} frames a second; the faint pose is q^N):"
+                   f"\n\n![Slotine–Li and FPT/SVD under friction]({movie.relative_to(args.out)})"
+                   "\n")
     if failed:
         header += "\nRuns that failed: " + ", ".join(p.name for p in failed) + "\n"
     report_path.write_text(text.replace("## Metrics", header + "\n## Metrics", 1))
