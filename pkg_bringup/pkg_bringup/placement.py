@@ -22,6 +22,7 @@ PLACEMENTS = {
 }
 # Across hosts: discovery by multicast on the hosts' network (the ROS 2 variable a user knows)
 # and UDP alone. Fast DDS would also open shared memory, which two real machines cannot share.
+OWN_FILES = ("status_file:=", "provenance_file:=")  # written by run_experiment only
 HOSTS_ENVIRONMENT = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
                      "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
 
@@ -53,15 +54,15 @@ def host_commands(commands: dict, hosts: list[list[str]], domain: int, root: Pat
     """What to type on each real machine, from the checkout's root (``root``) with the
     packages installed and ``source scripts/setup_env.sh`` done: the plant's machine last,
     the plant in the foreground (it ends the run). Only the discovery range is set: between
-    the processes of one real machine, shared memory is right. The status files are
-    run_experiment's own and left out."""
+    the processes of one real machine, shared memory is right. The status and provenance
+    files are run_experiment's own and left out (the bag then does not say how it was
+    made)."""
     variables = f"ROS_DOMAIN_ID={domain} ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
 
     def line(name: str) -> str:
         args, kept = commands[name], []
         for i, arg in enumerate(args):
-            if arg.startswith("status_file:=") or (
-                    arg == "-p" and args[i + 1].startswith("status_file:=")):
+            if arg.startswith(OWN_FILES) or (arg == "-p" and args[i + 1].startswith(OWN_FILES)):
                 continue
             path = Path(arg).resolve() if Path(arg).is_absolute() else None
             kept.append(str(path.relative_to(root)) if path and path.is_relative_to(root)

@@ -122,12 +122,18 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
     assert "Traceback" not in err and no_process_left(out)
 
 
+# The stranger tests are about strangers, not outages: on a loaded machine the controller can
+# lag past the default outage_limit of 0.5 s (CI, 2026-12-17: both runs failed at 1.1 s of
+# "/joint_commands ... arrived too old", before the stranger was even found), so they give it 3 s.
+OUTAGES_ASIDE = ("--param", "plant:outage_limit:=3.0")
+
+
 def test_a_strangers_commands_never_drive_the_plant(tmp_path):
     """A second publisher answers every state with 777 N·m: refused and named by the plant;
     the recorder, which heard both, fails the run (the bag mixes them)."""
     out, domain = tmp_path / "run", private_domain()
     proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
-                     "realtime", "--duration", 4)
+                     "realtime", "--duration", 4, *OUTAGES_ASIDE)
     wait_started(out, proc)
     stranger = subprocess.run([sys.executable, str(STRANGER), "/joint_commands", "2"],
                               capture_output=True, text=True, timeout=30,
@@ -150,7 +156,7 @@ def test_a_strangers_commands_never_drive_the_plant(tmp_path):
 def test_a_strangers_states_are_not_answered(tmp_path):
     out, domain = tmp_path / "run", private_domain()
     proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
-                     "realtime", "--duration", 4)
+                     "realtime", "--duration", 4, *OUTAGES_ASIDE)
     wait_started(out, proc)
     subprocess.run([sys.executable, str(STRANGER), "/joint_states", "2"], capture_output=True,
                    timeout=30, env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
