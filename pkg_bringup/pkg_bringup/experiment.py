@@ -67,6 +67,18 @@ def _die_with_parent() -> None:
         pass
 
 
+def _idle_child() -> None:
+    """In the live view's child, before Python starts: SIGTERM with the parent, and
+    SCHED_IDLE from the first instruction, so that its 1 s of imports never competes with
+    the graph's start (it did not by itself make watched realtime runs keep their deadlines:
+    issue 25's note)."""
+    _die_with_parent()
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass  # the node's own idle_scheduling tries again and says why
+
+
 @dataclass
 class Node:
     name: str
@@ -83,7 +95,7 @@ class Node:
                 self.host.command(argv) if self.host else argv,
                 stdout=handle, stderr=subprocess.STDOUT,
                 env=env, start_new_session=True,  # Ctrl-C reaches us, not them
-                preexec_fn=_die_with_parent)
+                preexec_fn=_idle_child if self.name == "live_view" else _die_with_parent)
 
     def tail(self, lines: int = 15) -> str:
         text = self.log.read_text(errors="replace").splitlines() if self.log.exists() else []
