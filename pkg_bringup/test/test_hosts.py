@@ -15,7 +15,7 @@ from pkg_common.hosts import HostNetwork, ours, require_netns
 from rostest_util import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
-PROBE = Path(__file__).with_name("graph_probe.py")
+PROBE = ROOT / "pkg_common" / "test" / "outside_probe.py"  # with '-': the environment's own
 STEPS = 2000
 
 
@@ -74,11 +74,11 @@ def test_lockstep_across_three_hosts_records_the_one_host_bag_bit_for_bit(ros_do
 
 
 def probe(host, seconds: float, **variables) -> tuple[int, str]:
-    """graph_probe.py in ``host`` with plain rclpy and these ROS 2 variables only."""
+    """outside_probe.py in ``host``, plain rclpy with these ROS 2 variables only."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE",
                         "ROS_STATIC_PEERS")} | variables
-    done = subprocess.run(host.command([sys.executable, str(PROBE), str(seconds)]),
+    done = subprocess.run(host.command([sys.executable, str(PROBE), "-", str(seconds)]),
                           capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 0, done.stderr
     heard, nodes = done.stdout.split(";")

@@ -1,5 +1,6 @@
 """A participant allowed only ADDRESS (an outside address of this machine) as its transport
-and its discovery peer, for SECONDS; prints '<messages heard on /joint_states>;<nodes seen>'."""
+and its discovery peer, for SECONDS; prints '<messages heard on /joint_states>;<nodes seen>'.
+ADDRESS '-': plain rclpy with the environment's own ROS 2 variables (no profile of ours)."""
 
 import os
 import sys
@@ -32,10 +33,11 @@ PROFILE = """<?xml version="1.0" encoding="UTF-8" ?>
 
 
 def main(address: str, seconds: float) -> None:
-    profile = Path(tempfile.mkdtemp()) / "outside.xml"
-    profile.write_text(PROFILE.format(address=address))
-    os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
-    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"  # the profile's peers only
+    if address != "-":
+        profile = Path(tempfile.mkdtemp()) / "outside.xml"
+        profile.write_text(PROFILE.format(address=address))
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "SYSTEM_DEFAULT"  # its peers only
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy

@@ -52,6 +52,13 @@ BUFFER_ORDERS = ("refresh_first", "use_first")
 SQRT3 = math.sqrt(3.0)
 
 
+def input_for(effort, gains) -> tuple:
+    """The x that the affine model Q = model_gain x + model_offset maps to ``effort``: where
+    the iteration continues from a drive it did not choose itself (held, clipped, delayed, or
+    another law's at a switch). RFPT's model has the same two fields."""
+    return tuple((f - gains.model_offset) / gains.model_gain for f in effort)
+
+
 @dataclass(frozen=True)
 class FptSvdGains:
     K: float = 20.0  # maximal step length in the x space [rad/s² | m/s²]
@@ -121,8 +128,7 @@ class FptSvd:
         """Taking over from another law (bumpless switch): continue the iteration from the
         x that the affine model maps the last command to, and measure the first response
         against the previous state's q̇, as if this law had sent that command."""
-        gains = self.config.gains
-        self.x = tuple((f - gains.model_offset) / gains.model_gain for f in effort)
+        self.x = input_for(effort, self.config.gains)
         self.last_effort = tuple(effort)
         self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
 
@@ -130,8 +136,7 @@ class FptSvd:
         """The drive that acted over the last period (the state's effort); see the module doc."""
         if self.x is None or tuple(effort) == self.last_effort:
             return
-        gains = self.config.gains
-        self.x = tuple((f - gains.model_offset) / gains.model_gain for f in effort)
+        self.x = input_for(effort, self.config.gains)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         gains = self.config.gains

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pkg_common.validation import ParameterError, require_positive
 from pkg_plant.params import PlantParams
 
+from .fpt_svd import input_for
 from .law import LawOutput
 from .trajectory import NominalTrajectory
 
@@ -85,16 +86,14 @@ class Rfpt:
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
         """Taking over from another law: as FPT/SVD, continue from the last command's x."""
-        g = self.gains
-        self.x = tuple((f - g.model_offset) / g.model_gain for f in effort)
+        self.x = input_for(effort, self.gains)
         self.last_effort = tuple(effort)
         self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
 
     def observe_applied(self, effort) -> None:
         """As FPT/SVD: a held or clipped drive sets x to what the affine model maps it to."""
         if self.x is not None and tuple(effort) != self.last_effort:
-            g = self.gains
-            self.x = tuple((f - g.model_offset) / g.model_gain for f in effort)
+            self.x = input_for(effort, self.gains)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         g = self.gains
