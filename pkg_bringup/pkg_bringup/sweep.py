@@ -24,7 +24,6 @@ import math
 import sys
 import time
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -111,19 +110,12 @@ def _adjuster(point: dict):
     return adjust
 
 
-@cache
-def _node_defaults() -> dict:
-    """Every node's defaults, read once: building them took 2.2 ms, once per point of a grid
-    (22 s of the client's time for 10,000 points). Read only."""
-    from .checks import _nodes
-
-    return {node: make() for node, (make, _) in _nodes().items()}
-
-
 def _extra(point: dict) -> dict:
     """The varied parameters by node, each of its parameter's type: a switch takes 0 (off)
     and 1 (on), an integer whole values."""
-    defaults = _node_defaults()
+    from .checks import _nodes
+
+    defaults = {node: make() for node, (make, _) in _nodes().items()}
     extra: dict = {}
     for name, value in point.items():
         if name in KNOBS:
