@@ -3,6 +3,7 @@ answer. Every case asserts the exit code, the line that names the cause, no trac
 process left and, where it matters, what the bag holds. Realtime runs are short, and their
 assertions hold on a loaded machine (an outage on purpose is 2-40 times the timeout)."""
 
+import json
 import os
 import signal
 import subprocess
@@ -119,6 +120,10 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
     assert line.startswith("experiment: degraded:") and "outage(s) of /joint_commands" in line
     log = (out / "logs" / "plant.log").read_text()
     assert "outage: /joint_commands silent" in log and "outage over: /joint_commands" in log
+    # Resumed, the controller answers the newest state, not each of the ~100 queued in turn
+    # (each answer to an old state is too old to use and would prolong the outage).
+    status = json.loads((out / "logs" / "controller.status.json").read_text())
+    assert status["passed_over"] >= 50, status
     assert "Traceback" not in err and no_process_left(out)
 
 

@@ -11,7 +11,9 @@ chain. A stranger's writer starts at 1, far behind the chain, so it cannot conti
 it has sent as many messages as the input's own publisher; if it ever does, the two numbers
 collide and the node reports the clash. The graph (names and GIDs) is polled to name
 strangers in the log. Only :class:`SequenceChain` is pure; :class:`SingleSource` wires it to
-an rclpy subscription.
+an rclpy subscription. With ``newest_only``, a message's callback first takes every message
+queued behind it (each through the chain, so the sequence stays whole) and passes on only the
+newest: a node that fell behind answers the present, not each old message in turn.
 """
 
 from __future__ import annotations
@@ -65,8 +67,10 @@ class SingleSource:
     """A raw subscription whose messages reach ``callback(data)`` only from the input's one
     publisher. ``poll()`` (from a timer) names each stranger once, in ``strangers``."""
 
-    def __init__(self, node, msg_type, topic: str, callback, qos):
+    def __init__(self, node, msg_type, topic: str, callback, qos, newest_only: bool = False):
         self.node, self.topic, self._callback = node, topic, callback
+        self.msg_type, self.newest_only = msg_type, newest_only
+        self.skipped = 0  # newest_only: the input's own messages passed over for a newer one
         self.chain = SequenceChain()
         self.strangers: list[dict] = []  # {'topic', 'node', 'gid'}, in the order they came
         self._known: set[str] = set()
@@ -80,18 +84,36 @@ class SingleSource:
     def _on_message(self, data, info=None) -> None:
         if info is None:
             data, info = data
-        number, chain = info["publication_sequence_number"], self.chain
+        if not self._accept(info["publication_sequence_number"]):
+            data = None
+        if self.newest_only:
+            data = self._newest(data)
+        if data is not None:
+            self._callback(data)
+
+    def _accept(self, number: int) -> bool:
+        chain = self.chain
         if chain.last is not None and number == chain.last + 1:  # the usual case, at once:
             chain.last = number  # asking the graph every message cost the lockstep graph
-            self._callback(data)  # 3-17 % (4 interleaved pairs of 10 s runs)
-            return
+            return True  # 3-17 % (4 interleaved pairs of 10 s runs)
         alone = self.sub.get_publisher_count() <= 1
-        if chain.accept(number, alone):
-            if self._own is None and alone:  # once: who the input's own publisher is
-                infos = self.node.get_publishers_info_by_topic(self.topic)
-                if len(infos) == 1:
-                    self._own = gid_text(infos[0].endpoint_gid)
-            self._callback(data)
+        if not chain.accept(number, alone):
+            return False
+        if self._own is None and alone:  # once: who the input's own publisher is
+            infos = self.node.get_publishers_info_by_topic(self.topic)
+            if len(infos) == 1:
+                self._own = gid_text(infos[0].endpoint_gid)
+        return True
+
+    def _newest(self, data):
+        """Take what is queued behind this message, each through the chain: the newest of the
+        input's own is the one answered (an empty take costs 1.4 us)."""
+        handle = self.sub.handle
+        while (taken := handle.take_message(self.msg_type, True)) is not None:
+            if self._accept(taken[1]["publication_sequence_number"]):
+                self.skipped += data is not None
+                data = taken[0]
+        return data
 
     def publisher_count(self) -> int:
         return self.sub.get_publisher_count()

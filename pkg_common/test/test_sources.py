@@ -26,3 +26,60 @@ def test_a_stranger_that_catches_up_is_a_clash_and_two_writers_before_any_messag
     assert not empty.accept(1, alone=False) and empty.last is None
     empty.restart()
     assert empty.accept(1, alone=True)
+
+
+def _wait(predicate, what: str, timeout: float = 10.0) -> None:
+    import time
+
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.01)  # polling the graph's state, bounded
+
+
+def test_newest_only_answers_the_newest_of_a_backlog_and_still_refuses_a_stranger(ros_context):
+    """Messages queued while the node was busy reach the callback as one, the newest; each is
+    still checked against the chain, so a stranger's queued among them are refused."""
+    from pkg_common.messages import graph_qos, joint_state, stamp_to_ns
+    from pkg_common.runner import make_executor
+    from pkg_common.sources import SingleSource
+    from rclpy.duration import Duration
+    from rclpy.node import Node
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    topic, names = "/backlog", ("a",)
+    sender, stranger_node = (Node(n, context=ros_context) for n in ("sender", "stranger"))
+    receiver = Node("receiver", context=ros_context)
+    got = []
+    source = SingleSource(receiver, JointState, topic, lambda data: got.append(
+        stamp_to_ns(deserialize_message(data, JointState).header.stamp)), graph_qos(),
+        newest_only=True)
+    own = sender.create_publisher(JointState, topic, graph_qos())
+    executor = make_executor(ros_context)
+    executor.add_node(receiver)
+    try:
+        _wait(lambda: source.publisher_count() == 1, "the sender to match")
+
+        def send(publisher, stamps):
+            for stamp in stamps:
+                publisher.publish(joint_state(stamp, names, (0.0,)))
+            assert publisher.wait_for_all_acked(timeout=Duration(seconds=10))
+
+        send(own, range(1, 11))  # ten queued before the receiver spins
+        executor.spin_once(timeout_sec=5.0)
+        assert got == [10] and source.skipped == 9 and source.chain.last == 10
+        stranger = stranger_node.create_publisher(JointState, topic, graph_qos())
+        _wait(lambda: source.publisher_count() == 2, "the stranger to match")
+        for ours in (range(11, 15), range(15, 21)):
+            send(stranger, [999])
+            send(own, ours)
+        executor.spin_once(timeout_sec=5.0)
+        for _ in range(3):  # anything still announced: nothing more may reach the callback
+            executor.spin_once(timeout_sec=0.05)
+        assert got == [10, 20], got
+        assert source.skipped == 9 + 9 and source.chain.refused == 2 and source.chain.last == 20
+    finally:
+        executor.shutdown()
+        for node in (sender, stranger_node, receiver):
+            node.destroy_node()

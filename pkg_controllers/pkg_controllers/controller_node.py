@@ -1,10 +1,12 @@
-"""controller_node: answers every /joint_states with one /joint_commands of the same stamp.
+"""controller_node: answers each /joint_states with one /joint_commands of the same stamp.
 
 A thin adapter around :class:`pkg_controllers.law_runner.LawRunner`: CDR bytes in and out
 (:mod:`pkg_common.wire`), parameters to a law (:mod:`pkg_controllers.laws`). ``law`` picks the
 law at start; setting any parameter on the running node (``law`` included) is validated at once
 and takes effect at the next state, the (new) law restarting from the current state.
-``/joint_states`` is taken from its one publisher only (:mod:`pkg_common.sources`). A tracking
+``/joint_states`` is taken from its one publisher only (:mod:`pkg_common.sources`); with
+``answer_newest`` (default) a node that fell behind answers only the newest of the states queued
+for it, not each in turn (realtime: a command for an older state is too old to use). A tracking
 error beyond ``max_error`` on any axle ends the node with exit 1, naming the axle, the value
 and the time: the run has diverged, whatever the plant's own bounds say.
 """
@@ -76,7 +78,8 @@ class ControllerNode(Node):
         self.pub_command = self.create_publisher(JointState, JOINT_COMMANDS, out_qos)
         self.pub_reference = self.create_publisher(JointState, REFERENCE, out_qos)
         self.pub_internals = self.create_publisher(JointState, INTERNALS, out_qos)
-        self.source = SingleSource(self, JointState, JOINT_STATES, self._on_state, graph_qos())
+        self.source = SingleSource(self, JointState, JOINT_STATES, self._on_state, graph_qos(),
+                                   newest_only=self._values["answer_newest"])
         self.create_timer(0.1, self._poll_sources)
         e = self.config.estimate
         self.get_logger().info(
@@ -95,6 +98,7 @@ class ControllerNode(Node):
             apply_fifo_priority(self, values["fifo_priority"])
         self._values, self.config = values, config
         self._max_error = values["max_error"]
+        self.source.newest_only = values["answer_newest"]
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"],
                             values["observe_applied"], values["switch_blend"])
         return accept()
@@ -152,11 +156,13 @@ class ControllerNode(Node):
     def shutdown_hook(self) -> None:
         wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals))
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "
-                               f"from strangers {self.source.chain.refused}")
+                               f"from strangers {self.source.chain.refused}, passed over for a "
+                               f"newer state {self.source.skipped}")
         if path := self._values.get("status_file"):
             status = {"node": "controller", "failure": self.failure, "refused": self.refused,
                       "refused_by_topic": {JOINT_STATES: self.source.chain.refused},
-                      "strangers": self.source.strangers, "counts": self.runner.counts}
+                      "strangers": self.source.strangers, "counts": self.runner.counts,
+                      "passed_over": self.source.skipped}
             try:
                 Path(path).write_text(json.dumps(status, indent=1) + "\n")
             except OSError as err:

@@ -182,9 +182,12 @@ def defaults() -> dict:
     # switch_blend [s]: after a law switch at run time both laws run and the command goes
     # from the old law's to the new one's over this long (0: at once); the new law is seeded
     # from the last command (pkg_controllers.law_runner)
+    # answer_newest: of the states queued when the node gets to them, answer only the newest
+    # (the node's, not the law's: in realtime the others are too old to use; in lockstep only
+    # one state is ever queued)
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
               "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": "",
-              "observe_applied": True, "switch_blend": 0.5}
+              "observe_applied": True, "switch_blend": 0.5, "answer_newest": True}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():

@@ -107,9 +107,11 @@ def test_a_repeated_state_gets_the_same_answer_without_a_second_update(ros_conte
     tap = Tap(ros_context, publish=True)
     with spinning(ros_context, controller, tap):
         wait_until(lambda: tap.pub.get_subscription_count() >= 2, 10, "discovery")
-        for _ in range(2):
+        # the second after the first answer: two copies queued together get one answer
+        # (answer_newest; pkg_common/test/test_sources.py)
+        for count in (1, 2):
             tap.pub.publish(joint_state(0, JOINT_NAMES, (0.6, -0.4, 0.0), (0.0, 0.0, 0.0)))
-        wait_until(lambda: len(tap.commands) == 2, 10, "two answers")
+            wait_until(lambda count=count: len(tap.commands) == count, 10, f"answer {count}")
     assert list(tap.commands[0].effort) == list(tap.commands[1].effort)
     assert controller.runner.counts == {"answered": 1, "repeated": 1, "out_of_region": 0}
     assert controller.refused == 0
