@@ -7,6 +7,7 @@
   <maintainer email="lab@localhost">Adaptive control lab</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>

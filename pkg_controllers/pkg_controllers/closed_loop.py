@@ -14,10 +14,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from pkg_plant.protocol import PlantRun
+from pkg_plant.protocol import PlantRun, bounds_failure, saturation_failure
 from pkg_plant.run_settings import RunSettings
 from pkg_plant.stepper import ZERO3, PlantState, PlantStepper
 
+from .compiled_loop import LEFT_BOUNDS, SATURATED, law_kernel, run_compiled
 from .law_runner import LawRunner
 
 
@@ -43,14 +44,20 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
                     dt: float = 0.001, disturbance: Callable[[float], tuple] | None = None,
                     effort_limit: float = 1.0e5, progress: Callable[[int, int], None] | None
                     = None, settings: RunSettings | None = None,
-                    observe_applied: bool = True) -> LoopResult:
+                    observe_applied: bool = True, compiled: bool = True) -> LoopResult:
     """``settings``: the plant's run settings (bounds, its own effort limit); by default
     those of a plant node with this ``dt`` and ``duration``. ``observe_applied``: the
-    controller's parameter of that name (:class:`LawRunner`)."""
+    controller's parameter of that name (:class:`LawRunner`). ``compiled``: a built-in law
+    with a kernel runs the whole loop compiled (:mod:`.compiled_loop`, equal bit for bit);
+    false, or with ``progress``, every law runs the loop below, step by step."""
     settings = settings or RunSettings(duration=duration, dt=dt, effort_limit=effort_limit)
     plant = PlantRun(stepper, settings.validate(), initial)
-    runner = LawRunner(law, effort_limit, dt, observe_applied)
     steps = round(duration / dt)
+    kernel = law_kernel(law) if compiled and progress is None else None
+    if kernel is not None:
+        return _compiled_run(kernel, stepper, plant, settings, initial, disturbance,
+                             effort_limit, observe_applied, dt, steps)
+    runner = LawRunner(law, effort_limit, dt, observe_applied)
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")
     # Flat C arrays of doubles: the step's tuples are freed at once and their memory reused.
@@ -89,6 +96,38 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
             raise ValueError(f"closed loop: {k} does not have 3 values per step")
         arrays[k] = np.frombuffer(values, dtype=float).reshape(count, 3)
     return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=internals.table(),
+                      failure=failure, **arrays)
+
+
+def disturbance_table(disturbance, times_ns: np.ndarray) -> np.ndarray:
+    """(N, 3): the profile at each t_n, by its own compiled ``table`` where it has one
+    (pkg_disturbance.profiles), else called once per step as the Python loop calls it."""
+    table = getattr(disturbance, "table", None)
+    if disturbance is None:
+        return np.zeros((len(times_ns), 3))
+    if table is not None:
+        return table(times_ns)
+    return np.array([tuple(disturbance(t / 1e9)) for t in times_ns.tolist()], dtype=float
+                    ).reshape(len(times_ns), 3)
+
+
+def _compiled_run(kernel, stepper, plant, settings, initial, disturbance, effort_limit,
+                  observe_applied, nominal_dt, steps) -> LoopResult:
+    kind, law_args = kernel
+    times_ns = np.arange(steps, dtype=np.int64) * settings.dt_ns
+    out = run_compiled(kind, law_args, stepper.kernel_args, settings, initial,
+                       disturbance_table(disturbance, times_ns), effort_limit, observe_applied,
+                       nominal_dt, steps)
+    count, rows = out["count"], out["rows"][:, :out["count"]]
+    failure = None
+    if out["ended"] == SATURATED:
+        failure = saturation_failure(settings, tuple(rows[2, -1]), out["info"], count - 1)
+    elif out["ended"] == LEFT_BOUNDS:
+        failure = bounds_failure(settings, PlantState(*out["last"]), count - 1)
+    arrays = {k: rows[i].copy() for i, k in enumerate(
+        ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
+         "qd_nominal"))}
+    return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=out["internals"],
                       failure=failure, **arrays)
 
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from pkg_common.jit import compiled
 from pkg_common.validation import (
     ParameterError,
     require_choice,
@@ -42,14 +43,15 @@ from pkg_common.validation import (
 from pkg_plant.params import PlantParams
 
 from .law import LawOutput
-from .svd_grid import PAPER_GRID, SvdGrid
-from .trajectory import NominalTrajectory
+from .svd_grid import PAPER_GRID, SvdGrid, blend_kernel
+from .trajectory import NominalTrajectory, sample_kernel
 
 # refresh_first: buf_n = β buf_{n-1} + α_n, then α = (1-β) buf_n (default; docs/decisions.md).
 # 'use_first': α = (1-β) buf_n, then buf_{n+1} = β buf_n + α_n, the literal order of the text;
 # it applies the α of the previous step to the current c, so the step is no longer bounded by K.
 BUFFER_ORDERS = ("refresh_first", "use_first")
 SQRT3 = math.sqrt(3.0)
+ZERO3 = (0.0, 0.0, 0.0)
 
 
 def input_for(effort, gains) -> tuple:
@@ -113,6 +115,12 @@ class FptSvd:
         self.svd = SvdGrid(config.estimate, gains.model_gain, config.grid, gains.rbf_width)
         rate = gains.Lambda
         self.P, self.I, self.D = 3 * rate**2, rate**3, 3 * rate  # (16): (Λ + d/dt)³
+        self._gains = (float(gains.K), float(self.P), float(self.D), float(0.5 * self.I),
+                       float(gains.epsilon1), float(gains.epsilon2), float(gains.shape),
+                       float(gains.alpha_max), float(gains.beta),
+                       gains.buffer_order == "refresh_first", float(gains.x_limit),
+                       float(gains.model_gain), float(gains.model_offset),
+                       float(gains.effort_limit))
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
@@ -139,70 +147,89 @@ class FptSvd:
         self.x = input_for(effort, self.config.gains)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        gains = self.config.gains
-        (n1, n2, n3), qdn, (a1, a2, a3) = self.config.trajectory.sample(t)
-        e1, e2, e3 = q[0] - n1, q[1] - n2, q[2] - n3
-        i1, i2, i3 = self.integral
-        P, D, half_i = self.P, self.D, 0.5 * self.I
-        desired = (a1 - D * (qd[0] - qdn[0]) - P * e1 - half_i * i1,  # (16)
-                   a2 - D * (qd[1] - qdn[1]) - P * e2 - half_i * i2,
-                   a3 - D * (qd[2] - qdn[2]) - P * e3 - half_i * i3)
-        self.integral = (i1 + dt * e1, i2 + dt * e2, i3 + dt * e3)
-        n = self.step_index
-        k_n = gains.K * (0.6 + 0.4 * 100.0 / (n + 100.0))
-        alpha_raw = alpha = xi = math.nan
-        lambda_n = 1.0
-        if self.prev_qd is None:  # no response observed yet: start from the desired value
-            x, target = desired, desired
-        else:
-            p = self.prev_qd
-            r1, r2, r3 = (qd[0] - p[0]) / dt, (qd[1] - p[1]) / dt, (qd[2] - p[2]) / dt
-            g1, g2, g3 = desired[0] - r1, desired[1] - r2, desired[2] - r3
-            xi = math.sqrt(g1 * g1 + g2 * g2 + g3 * g3)
-            eps1, eps2, shape = gains.epsilon1, gains.epsilon2, gains.shape
-            lambda_n = (1 + eps1) + (eps2 - 1 - eps1) * shape * xi / (1 + shape * xi)
-            target = (r1 + lambda_n * g1, r2 + lambda_n * g2, r3 + lambda_n * g3)  # q̈^d*
-            d1, d2, d3 = lambda_n * g1, lambda_n * g2, lambda_n * g3  # q̈^d* - q̈_r
-            (u11, u12, u13, u21, u22, u23, u31, u32, u33, s1, s2, s3,
-             v11, v12, v13, v21, v22, v23, v31, v32, v33) = self.svd.blend_flat(q[0], q[1])
-            c1 = u11 * d1 + u21 * d2 + u31 * d3  # c_l = u^(l)ᵀ (q̈^d* - q̈_r), (9)
-            c2 = u12 * d1 + u22 * d2 + u32 * d3
-            c3 = u13 * d1 + u23 * d2 + u33 * d3
-            cmax = max(abs(c1), abs(c2), abs(c3))
-            alpha_raw = k_n * min(s1, s2, s3) / (SQRT3 * cmax) if cmax > 0 else 0.0
-            estimate = alpha_raw  # bounded before the forgetting buffer
-            if 0 < gains.alpha_max < alpha_raw:
-                estimate = gains.alpha_max
-            if self.buffer is None:
-                self.buffer = estimate / (1 - gains.beta)
-            if gains.buffer_order == "refresh_first":
-                self.buffer = gains.beta * self.buffer + estimate
-                alpha = (1 - gains.beta) * self.buffer
-            else:
-                alpha = (1 - gains.beta) * self.buffer
-                self.buffer = gains.beta * self.buffer + estimate
-            w1, w2, w3 = alpha * c1 / s1, alpha * c2 / s2, alpha * c3 / s3  # (8)
-            x0, x1, x2 = self.x
-            x = (x0 + v11 * w1 + v12 * w2 + v13 * w3, x1 + v21 * w1 + v22 * w2 + v23 * w3,
-                 x2 + v31 * w1 + v32 * w2 + v33 * w3)
-        self.prev_qd = (qd[0], qd[1], qd[2])
+        prev_qd, buffer = self.prev_qd, self.buffer
+        (effort, qn, qdn, target, x, self.integral, buffer, alpha, alpha_raw, lambda_n, k_n,
+         xi, out) = fpt_svd_step(
+            float(t), float(dt), q, qd, self.config.trajectory.kernel_args, self._gains,
+            *self.svd.kernel_args, self.step_index, self.integral, prev_qd is not None,
+            prev_qd if prev_qd is not None else ZERO3, self.x if self.x is not None else ZERO3,
+            buffer is not None, buffer if buffer is not None else 0.0)
+        self.buffer = buffer if prev_qd is not None else self.buffer
+        self.x, self.prev_qd = x, (qd[0], qd[1], qd[2])
         self.step_index += 1
-        out = not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])) \
-            or max(abs(x[0]), abs(x[1]), abs(x[2])) > gains.x_limit
-        if out:
-            x = desired  # restart the iteration from the prescription
-        self.x = x
-        gain, offset, limit = gains.model_gain, gains.model_offset, gains.effort_limit
-        effort = (gain * x[0] + offset, gain * x[1] + offset, gain * x[2] + offset)
-        if max(abs(effort[0]), abs(effort[1]), abs(effort[2])) > limit:
-            out = True
-            effort = tuple(min(limit, max(-limit, f)) for f in effort)
         self.out_of_region_count += out
         self.last_effort = effort
         internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lambda_n, "K_n": k_n,
                      "xi": xi, "deformed_1": x[0], "deformed_2": x[1], "deformed_3": x[2],
                      "out_of_region": float(out)}
-        return LawOutput(effort, (n1, n2, n3), qdn, target, internals)
+        return LawOutput(effort, qn, qdn, target, internals)
+
+
+@compiled
+def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index, integral,
+                 has_prev, prev_qd, x_prev, has_buffer, buffer):
+    """One step of the module doc's iteration. ``gains``: :attr:`FptSvd._gains`. Returns
+    (Q, q^N, q̇^N, q̈^d*, x, ∫e, buffer, α, α_n, λ_n, K_n, ξ, out of region)."""
+    (K, P, D, half_i, eps1, eps2, shape, alpha_max, beta, refresh_first, x_limit, gain,
+     offset, limit) = gains
+    (n1, n2, n3), qdn, (a1, a2, a3) = sample_kernel(t, trajectory[0], trajectory[1],
+                                                    trajectory[2], trajectory[3])
+    e1, e2, e3 = q[0] - n1, q[1] - n2, q[2] - n3
+    i1, i2, i3 = integral
+    desired = (a1 - D * (qd[0] - qdn[0]) - P * e1 - half_i * i1,  # (16)
+               a2 - D * (qd[1] - qdn[1]) - P * e2 - half_i * i2,
+               a3 - D * (qd[2] - qdn[2]) - P * e3 - half_i * i3)
+    integral = (i1 + dt * e1, i2 + dt * e2, i3 + dt * e3)
+    k_n = K * (0.6 + 0.4 * 100.0 / (step_index + 100.0))
+    alpha_raw = alpha = xi = math.nan
+    lambda_n = 1.0
+    if not has_prev:  # no response observed yet: start from the desired value
+        x, target = desired, desired
+    else:
+        p = prev_qd
+        r1, r2, r3 = (qd[0] - p[0]) / dt, (qd[1] - p[1]) / dt, (qd[2] - p[2]) / dt
+        g1, g2, g3 = desired[0] - r1, desired[1] - r2, desired[2] - r3
+        xi = math.sqrt(g1 * g1 + g2 * g2 + g3 * g3)
+        lambda_n = (1 + eps1) + (eps2 - 1 - eps1) * shape * xi / (1 + shape * xi)
+        target = (r1 + lambda_n * g1, r2 + lambda_n * g2, r3 + lambda_n * g3)  # q̈^d*
+        d1, d2, d3 = lambda_n * g1, lambda_n * g2, lambda_n * g3  # q̈^d* - q̈_r
+        f = blend_kernel(q[0], q[1], nodes, width, by_q1)
+        u11, u12, u13, u21, u22, u23, u31, u32, u33 = f[0], f[1], f[2], f[3], f[4], f[5], \
+            f[6], f[7], f[8]
+        s1, s2, s3 = f[9], f[10], f[11]
+        v11, v12, v13, v21, v22, v23, v31, v32, v33 = f[12], f[13], f[14], f[15], f[16], \
+            f[17], f[18], f[19], f[20]
+        c1 = u11 * d1 + u21 * d2 + u31 * d3  # c_l = u^(l)ᵀ (q̈^d* - q̈_r), (9)
+        c2 = u12 * d1 + u22 * d2 + u32 * d3
+        c3 = u13 * d1 + u23 * d2 + u33 * d3
+        cmax = max(abs(c1), abs(c2), abs(c3))
+        alpha_raw = k_n * min(s1, s2, s3) / (SQRT3 * cmax) if cmax > 0 else 0.0
+        estimate = alpha_raw  # bounded before the forgetting buffer
+        if 0 < alpha_max < alpha_raw:
+            estimate = alpha_max
+        if not has_buffer:
+            buffer = estimate / (1 - beta)
+        if refresh_first:
+            buffer = beta * buffer + estimate
+            alpha = (1 - beta) * buffer
+        else:
+            alpha = (1 - beta) * buffer
+            buffer = beta * buffer + estimate
+        w1, w2, w3 = alpha * c1 / s1, alpha * c2 / s2, alpha * c3 / s3  # (8)
+        x0, x1, x2 = x_prev
+        x = (x0 + v11 * w1 + v12 * w2 + v13 * w3, x1 + v21 * w1 + v22 * w2 + v23 * w3,
+             x2 + v31 * w1 + v32 * w2 + v33 * w3)
+    out = not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])) \
+        or max(abs(x[0]), abs(x[1]), abs(x[2])) > x_limit
+    if out:
+        x = desired  # restart the iteration from the prescription
+    effort = (gain * x[0] + offset, gain * x[1] + offset, gain * x[2] + offset)
+    if max(abs(effort[0]), abs(effort[1]), abs(effort[2])) > limit:
+        out = True
+        effort = (min(limit, max(-limit, effort[0])), min(limit, max(-limit, effort[1])),
+                  min(limit, max(-limit, effort[2])))
+    return (effort, (n1, n2, n3), qdn, target, x, integral, buffer, alpha, alpha_raw,
+            lambda_n, k_n, xi, out)
 
 
 class FptSvdLaw(FptSvd):

@@ -13,13 +13,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from pkg_common.jit import compiled
 from pkg_common.validation import require_choice, require_positive, require_vector
+from pkg_plant.model import regressor_kernel
 from pkg_plant.params import MODELS, PlantParams
 
 from pkg_plant import model
 
 from .law import LawOutput
-from .trajectory import NominalTrajectory
+from .trajectory import NominalTrajectory, sample_kernel
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,9 @@ class SlotineLi:
         self.config = config.validate()
         self.name = "slotine_li" if config.adapt else "slotine_li_fixed"
         self._gain_inv = tuple(1.0 / g for g in config.gains.gamma)  # G⁻¹ (diagonal)
+        self._kernel_gains = (float(config.gains.Lambda), float(config.gains.kd))
+        e = config.estimate
+        self._geometry = (float(e.L1), float(e.L2), float(e.g), model.is_paper(config.variant))
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
@@ -71,30 +76,48 @@ class SlotineLi:
             self.p_hat = tuple(float(v) for v in p_hat)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        cfg, lam, kd = self.config, self.config.gains.Lambda, self.config.gains.kd
-        qn, qdn, qddn = cfg.trajectory.sample(t)
-        e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]  # unrolled: called every step
-        ed1, ed2, ed3 = qd[0] - qdn[0], qd[1] - qdn[1], qd[2] - qdn[2]
-        s = (ed1 + lam * e1, ed2 + lam * e2, ed3 + lam * e3)  # S = ė + Λe
-        v = (qdn[0] - lam * e1, qdn[1] - lam * e2, qdn[2] - lam * e3)  # v = q̇^N - Λe
-        vd = (qddn[0] - lam * ed1, qddn[1] - lam * ed2, qddn[2] - lam * ed3)
-        y11, y22, y31, y32, y33 = model.regressor_entries(q, qd, v, vd, cfg.estimate,
-                                                          cfg.variant)
-        p1, p2, p3 = self.p_hat
-        effort = (y11 * p1 - kd * s[0], y22 * p2 - kd * s[1],
-                  y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2])  # eq (3)
-        internals = {"p_hat_1": p1, "p_hat_2": p2, "p_hat_3": p3,
+        cfg = self.config
+        p_hat = self.p_hat
+        effort, qn, qdn, vd, s, ys = slotine_li_terms(
+            float(t), cfg.trajectory.kernel_args, q, qd, self._kernel_gains, p_hat,
+            self._geometry)
+        internals = {"p_hat_1": p_hat[0], "p_hat_2": p_hat[1], "p_hat_3": p_hat[2],
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
         if cfg.adapt:
-            ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])  # Yᵀ S
-            self.p_hat = self.adapted(self.p_hat, ys, s, dt)
+            self.p_hat = self.adapted(p_hat, ys, s, dt)
         return LawOutput(effort, qn, qdn, vd, internals)
 
     def adapted(self, p_hat, ys, s, dt: float):
         """p̂_{n+1} from dp̂/dt = -G⁻¹ Yᵀ S (explicit Euler); the robust variants override it."""
-        g = self._gain_inv
-        return (p_hat[0] - dt * g[0] * ys[0], p_hat[1] - dt * g[1] * ys[1],
-                p_hat[2] - dt * g[2] * ys[2])
+        return gradient_step(p_hat, ys, self._gain_inv, float(dt))
+
+
+@compiled
+def slotine_li_terms(t: float, trajectory, q, qd, gains, p_hat, geometry):
+    """Q of eq (3) and what the adaptation needs: (Q, q^N, q̇^N, v̇, S, Yᵀ S).
+    ``gains`` = (Λ, K_D), ``geometry`` = (L1, L2, g, paper)."""
+    lam, kd = gains
+    qn, qdn, qddn = sample_kernel(t, trajectory[0], trajectory[1], trajectory[2],
+                                  trajectory[3])
+    e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]
+    ed1, ed2, ed3 = qd[0] - qdn[0], qd[1] - qdn[1], qd[2] - qdn[2]
+    s = (ed1 + lam * e1, ed2 + lam * e2, ed3 + lam * e3)  # S = ė + Λe
+    v = (qdn[0] - lam * e1, qdn[1] - lam * e2, qdn[2] - lam * e3)  # v = q̇^N - Λe
+    vd = (qddn[0] - lam * ed1, qddn[1] - lam * ed2, qddn[2] - lam * ed3)
+    y11, y22, y31, y32, y33 = regressor_kernel(q, qd, v, vd, geometry[0], geometry[1],
+                                               geometry[2], geometry[3])
+    p1, p2, p3 = p_hat
+    effort = (y11 * p1 - kd * s[0], y22 * p2 - kd * s[1],
+              y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2])  # eq (3)
+    ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])  # Yᵀ S
+    return effort, qn, qdn, vd, s, ys
+
+
+@compiled
+def gradient_step(p_hat, ys, gain_inv, dt: float):
+    """p̂_{n+1} = p̂_n - dt G⁻¹ Yᵀ S_n, the explicit Euler step of dp̂/dt = -G⁻¹ Yᵀ S."""
+    return (p_hat[0] - dt * gain_inv[0] * ys[0], p_hat[1] - dt * gain_inv[1] * ys[1],
+            p_hat[2] - dt * gain_inv[2] * ys[2])
 
 
 class AdaptiveSlotineLi(SlotineLi):

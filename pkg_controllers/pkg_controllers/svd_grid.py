@@ -16,6 +16,7 @@ import math
 from collections import deque
 
 import numpy as np
+from pkg_common.jit import compiled
 from pkg_plant.params import PlantParams
 
 from pkg_plant import model
@@ -51,8 +52,9 @@ class SvdGrid:
         count = len(self.points)  # rows [U (9) | D (3) | V (9)]: one product blends all three
         self._stacked = np.hstack([self.u.reshape(count, 9), self.d, self.v.reshape(count, 9)])
         self._nodes = tuple(float(a) for a in grid)
-        # [q1 node][q2 node, factors] for the two-stage blend of ``blend_flat``
-        self._by_q1 = self._stacked.reshape(n, n * 21)
+        # (nodes, width, [q1 node][q2 node, factors]): blend_kernel's arguments after q1, q2
+        self.kernel_args = (np.array(grid, dtype=float), float(width),
+                            np.ascontiguousarray(self._stacked.reshape(n, n * 21)))
 
     def _align_grid(self, n: int) -> None:
         start = int(np.argmin(np.sum(self.points**2, axis=1)))  # the point nearest (0, 0)
@@ -68,23 +70,12 @@ class SvdGrid:
                     done.add(j)
                     queue.append(j)
 
-    def _axis_weights(self, value: float) -> tuple[list, float]:
-        """exp(-width (value - node)²) over one axis's nodes, and their sum. Far from every
-        node they underflow; shifting by the nearest node's distance keeps the ratios and
-        makes the largest weight 1, so the product of two sums stays a normal float."""
-        width = self.width
-        w = [math.exp(-width * (value - node) ** 2) for node in self._nodes]
-        total = sum(w)
-        if not total > 1e-150:
-            nearest = min((value - node) ** 2 for node in self._nodes)
-            w = [math.exp(-width * ((value - node) ** 2 - nearest)) for node in self._nodes]
-            total = sum(w)
-        return w, total
-
     def weights(self, q1: float, q2: float) -> np.ndarray:
         """The normalised d_ij. They factor, exp(-w(Δ1² + Δ2²)) = exp(-wΔ1²) exp(-wΔ2²), and
         the shift of each factor cancels in the normalisation."""
-        (w1, total1), (w2, total2) = self._axis_weights(q1), self._axis_weights(q2)
+        nodes = self.kernel_args[0]
+        w1, total1 = axis_weights(float(q1), nodes, self.width)
+        w2, total2 = axis_weights(float(q2), nodes, self.width)
         return np.outer(w1, w2).ravel() / (total1 * total2)
 
     def blend(self, q1: float, q2: float):
@@ -92,14 +83,48 @@ class SvdGrid:
         mixed = np.array(self.blend_flat(q1, q2))
         return mixed[:9].reshape(3, 3), mixed[9:12], mixed[12:].reshape(3, 3)
 
-    def blend_flat(self, q1: float, q2: float) -> list:
-        """U (row-major), D, V (row-major) at (q1, q2) as one flat list of 21 floats:
-        Σ_i Σ_j d_ij [U|D|V]_ij, summed over q1's nodes first, then q2's.
+    def blend_flat(self, q1: float, q2: float) -> tuple:
+        """U (row-major), D, V (row-major) at (q1, q2) as 21 floats (:func:`blend_kernel`)."""
+        return blend_kernel(float(q1), float(q2), *self.kernel_args)
 
-        Per FPT/SVD step: 2 x 5 math.exp and two small products take about a third of the
-        time of numpy's exp over the 25 points and one (25,)@(25, 21) product (10.9 µs on
-        this machine; numpy's per-call cost dominates on arrays this small; bench_core)."""
-        (w1, total1), (w2, total2) = self._axis_weights(q1), self._axis_weights(q2)
-        scale = 1.0 / (total1 * total2)
-        by_q2 = np.dot(w1, self._by_q1).reshape(len(w2), 21)
-        return np.dot([w * scale for w in w2], by_q2).tolist()
+
+@compiled
+def axis_weights(value: float, nodes: np.ndarray, width: float):
+    """exp(-width (value - node)²) over one axis's nodes, and their sum. Far from every node
+    they underflow; shifting by the nearest node's distance keeps the ratios and makes the
+    largest weight 1, so the product of two sums stays a normal float."""
+    n = nodes.shape[0]
+    w = np.empty(n)
+    total = 0.0
+    for i in range(n):
+        w[i] = math.exp(-width * (value - nodes[i]) ** 2)
+        total += w[i]
+    if not total > 1e-150:
+        nearest = math.inf
+        for i in range(n):
+            nearest = min(nearest, (value - nodes[i]) ** 2)
+        total = 0.0
+        for i in range(n):
+            w[i] = math.exp(-width * ((value - nodes[i]) ** 2 - nearest))
+            total += w[i]
+    return w, total
+
+
+@compiled
+def blend_kernel(q1: float, q2: float, nodes: np.ndarray, width: float, by_q1: np.ndarray):
+    """Σ_i Σ_j d_ij [U|D|V]_ij at (q1, q2), summed over q1's nodes first, then q2's: U
+    (row-major), D, V (row-major) as one (21,) array. ``by_q1``: [q1 node][q2 node, factor]."""
+    w1, total1 = axis_weights(q1, nodes, width)
+    w2, total2 = axis_weights(q2, nodes, width)
+    n = nodes.shape[0]
+    by_q2 = np.zeros(n * 21)
+    for i in range(n):
+        for j in range(n * 21):
+            by_q2[j] += w1[i] * by_q1[i, j]
+    scale = 1.0 / (total1 * total2)
+    out = np.zeros(21)
+    for j in range(n):
+        weight = w2[j] * scale
+        for f in range(21):
+            out[f] += weight * by_q2[j * 21 + f]
+    return out

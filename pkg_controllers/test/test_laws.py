@@ -127,12 +127,17 @@ def test_fpt_svd_out_of_region_is_detected_and_commands_stay_bounded():
 
 def test_literal_buffer_order_loses_the_step_bound():
     """README: the literal order applies α_{n-1} to c_n; with it and the literal (unbounded)
-    α estimate the default gains diverge."""
-    gains = FptSvdGains(buffer_order="use_first", alpha_max=0.0)
-    law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL, fpt_svd=gains))
-    r = run_closed_loop(PlantStepper(PlantConfig()), law, PlantState.make((0.6, -0.4, 0.0)),
-                        20.0)
-    assert r.internals["out_of_region"].sum() > 0 or np.abs(r.tracking_error()).max() > 0.05
+    α estimate the default gains lose the trajectory: over the last 10 s the error stays
+    hundreds of times the default order's (1.3e3 x with the compiled core's sums, 2.5e3 x with
+    numpy's: the run is chaotic, so the last bits of the SVD blend decide where it wanders)."""
+    runs = []
+    for gains in (FptSvdGains(buffer_order="use_first", alpha_max=0.0), FptSvdGains()):
+        law = make_law(ControllerConfig(law="fpt_svd", estimate=ROUGH_MODEL, fpt_svd=gains))
+        runs.append(run_closed_loop(PlantStepper(PlantConfig()), law,
+                                    PlantState.make((0.6, -0.4, 0.0)), 20.0))
+    r, bounded = runs
+    settled = [np.abs(run.tracking_error()[run.t >= 10.0]).max() for run in runs]
+    assert r.internals["out_of_region"].sum() > 0 or settled[0] > 100 * settled[1], settled
     steps = np.abs(np.diff(np.stack([r.internals[f"deformed_{i}"] for i in (1, 2, 3)], 1), 0))
     assert np.nanmax(np.linalg.norm(steps, axis=1)) > 20.0  # > K: the bound is lost
 

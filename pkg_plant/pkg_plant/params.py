@@ -49,8 +49,9 @@ class PlantParams:
     def products(self) -> PlantProducts:
         """The parameter products of eq (10), computed once, in the order eq (10) uses."""
         m1, m2, L1, L2, g = self.m1, self.m2, self.L1, self.L2, self.g
-        return PlantProducts(m1 * L1 * L1, m2 * L2 * L2, -m1 * L1, -m2 * L2,
-                             self.M + m1 + m2, -m1 * g * L1, -m2 * g * L2)
+        products = PlantProducts(m1 * L1 * L1, m2 * L2 * L2, -m1 * L1, -m2 * L2,
+                                 self.M + m1 + m2, -m1 * g * L1, -m2 * g * L2)
+        return PlantProducts(*map(float, products))  # floats: one compiled signature
 
     def validate(self, prefix: str = "") -> PlantParams:
         for name in ("M", "m1", "m2"):
@@ -71,6 +72,12 @@ class LuGreParams:
     coulomb: float  # F_C, Coulomb level [N | N·m]
     stiction: float  # F_S, stiction excess [N | N·m]
     stribeck_velocity: float  # v_s [m/s | rad/s]
+
+    @property
+    def values(self) -> tuple:
+        """The six fields in order, as floats: what the compiled friction kernel takes."""
+        return (float(self.sigma0), float(self.sigma1), float(self.viscous),
+                float(self.coulomb), float(self.stiction), float(self.stribeck_velocity))
 
     def validate(self, prefix: str = "") -> LuGreParams:
         for name in ("sigma0", "stribeck_velocity"):

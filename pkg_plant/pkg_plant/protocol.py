@@ -179,11 +179,9 @@ class PlantRun:
         if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
             self._at_limit_steps += 1
             if self._at_limit_steps * s.dt > s.saturation_limit:
-                axle = JOINT_NAMES[max(range(3), key=lambda i: abs(self.drive[i]))]
-                return Advance(self.t_ns, self.state.bristle_state, ZERO3, True, (
-                    f"drive of {axle} at effort_limit={limit:g} for {self._at_limit_steps} "
-                    f"steps ({self._at_limit_steps * s.dt:.3f} s, longer than "
-                    f"saturation_limit={s.saturation_limit} s) at t={self.step * s.dt:.3f} s"))
+                return Advance(self.t_ns, self.state.bristle_state, ZERO3, True,
+                               saturation_failure(s, self.drive, self._at_limit_steps,
+                                                  self.step))
         else:
             self._at_limit_steps = 0
         stamp, bristle = self.t_ns, self.state.bristle_state
@@ -194,10 +192,8 @@ class PlantRun:
         if not (abs(q1) <= qmax and abs(q2) <= qmax and abs(q3) <= qmax and abs(v1) <= vmax
                 and abs(v2) <= vmax and abs(v3) <= vmax and math.isfinite(z1)
                 and math.isfinite(z2) and math.isfinite(z3)):
-            return Advance(stamp, bristle, result.friction, True, (
-                f"state left its bounds after step {self.step} (t={self.step * s.dt:.3f} s): "
-                f"q={list(nxt.q)}, qd={list(nxt.qd)}, z={list(nxt.bristle_state)}; bounds "
-                f"|q|<={s.max_position}, |qd|<={s.max_velocity}"))
+            return Advance(stamp, bristle, result.friction, True,
+                           bounds_failure(s, nxt, self.step))
         self.state = nxt
         self.step += 1
         return Advance(stamp, bristle, result.friction,
@@ -209,6 +205,19 @@ class PlantRun:
         speed = f" in {wall_s:.3f} s wall ({sim / wall_s:.2f}x real time)" if wall_s > 0 else ""
         return (f"{self.step} steps, {sim:.3f} s simulated{speed}; refused {c['refused']}, "
                 f"stale {c['stale']}, resends {c['resends']}, saturated {c['saturated']}")
+
+
+def saturation_failure(s: RunSettings, drive, at_limit_steps: int, step: int) -> str:
+    axle = JOINT_NAMES[max(range(3), key=lambda i: abs(drive[i]))]
+    return (f"drive of {axle} at effort_limit={s.effort_limit:g} for {at_limit_steps} "
+            f"steps ({at_limit_steps * s.dt:.3f} s, longer than "
+            f"saturation_limit={s.saturation_limit} s) at t={step * s.dt:.3f} s")
+
+
+def bounds_failure(s: RunSettings, nxt: PlantState, step: int) -> str:
+    return (f"state left its bounds after step {step} (t={step * s.dt:.3f} s): "
+            f"q={list(nxt.q)}, qd={list(nxt.qd)}, z={list(nxt.bristle_state)}; bounds "
+            f"|q|<={s.max_position}, |qd|<={s.max_velocity}")
 
 
 class PeriodStats:

@@ -13,10 +13,12 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from pkg_common.jit import compiled
 from pkg_common.validation import require_vector
 
 from . import model
-from .friction import bristle_rate, friction_force
+from .friction import lugre
+from .model import forward_dynamics_kernel
 from .params import PlantConfig
 
 ZERO3 = (0.0, 0.0, 0.0)
@@ -48,38 +50,50 @@ class StepResult(NamedTuple):  # built every step: a NamedTuple, not a frozen da
     acceleration: tuple[float, float, float]  # q̈_n
 
 
+@compiled
+def euler_step(q, qd, z, drive, disturbance, dt: float, k, paper: bool, friction_on: bool,
+               axle1, axle2, axle3) -> tuple:
+    """One explicit Euler step: (q, q̇, z at t_{n+1}, F_n, q̈_n). ``k``: the plant's
+    products, ``axle1..3``: LuGreParams.values (ignored unless ``friction_on``)."""
+    if friction_on:
+        f1, r1 = lugre(qd[0], z[0], axle1)
+        f2, r2 = lugre(qd[1], z[1], axle2)
+        f3, r3 = lugre(qd[2], z[2], axle3)
+    else:
+        f1 = f2 = f3 = r1 = r2 = r3 = 0.0
+    total = (drive[0] + disturbance[0] - f1, drive[1] + disturbance[1] - f2,
+             drive[2] + disturbance[2] - f3)
+    qdd = forward_dynamics_kernel(q, qd, total, k, paper)
+    return ((q[0] + dt * qd[0], q[1] + dt * qd[1], q[2] + dt * qd[2]),
+            (qd[0] + dt * qdd[0], qd[1] + dt * qdd[1], qd[2] + dt * qdd[2]),
+            (z[0] + dt * r1, z[1] + dt * r2, z[2] + dt * r3), (f1, f2, f3), qdd)
+
+
 class PlantStepper:
-    """Advances a :class:`PlantState` by one explicit Euler step."""
+    """Advances a :class:`PlantState` by one explicit Euler step (:func:`euler_step`)."""
 
     def __init__(self, config: PlantConfig):
         self.config = config.validate()
-        self._axles = self.config.friction if self.config.friction_enabled else None
+        axles = tuple(a.values for a in self.config.friction)
+        # (products, paper, friction on, axle 1, 2, 3): euler_step's arguments after dt
+        self.kernel_args = (self.config.params.products, model.is_paper(self.config.model),
+                            bool(self.config.friction_enabled), *axles)
 
     def friction_at(self, state: PlantState):
         """(F_n, ż_n) per axle at the state; zeros when friction is disabled."""
-        if self._axles is None:
+        if not self.kernel_args[2]:
             return ZERO3, ZERO3
-        (v1, v2, v3), (z1, z2, z3), (a1, a2, a3) = state.qd, state.bristle_state, self._axles
-        r1, r2, r3 = bristle_rate(v1, z1, a1), bristle_rate(v2, z2, a2), bristle_rate(v3, z3, a3)
-        return (friction_force(v1, z1, r1, a1), friction_force(v2, z2, r2, a2),
-                friction_force(v3, z3, r3, a3)), (r1, r2, r3)
+        pairs = [lugre(v, z, axle) for v, z, axle in zip(state.qd, state.bristle_state,
+                                                         self.kernel_args[3:])]
+        return tuple(f for f, _ in pairs), tuple(r for _, r in pairs)
 
     def step(self, state: PlantState, drive, disturbance, dt: float) -> StepResult:
         """One step of length ``dt`` [s] under the drive forces Q_n and disturbance Q^dist_n."""
-        forces, rates = self.friction_at(state)
-        total = (
-            drive[0] + disturbance[0] - forces[0],
-            drive[1] + disturbance[1] - forces[1],
-            drive[2] + disturbance[2] - forces[2],
-        )
-        q, qd, z = state.q, state.qd, state.bristle_state
-        qdd = model.forward_dynamics(q, qd, total, self.config.params, self.config.model)
-        nxt = PlantState(
-            (q[0] + dt * qd[0], q[1] + dt * qd[1], q[2] + dt * qd[2]),
-            (qd[0] + dt * qdd[0], qd[1] + dt * qdd[1], qd[2] + dt * qdd[2]),
-            (z[0] + dt * rates[0], z[1] + dt * rates[1], z[2] + dt * rates[2]),
-        )
-        return StepResult(nxt, forces, qdd)
+        q, qd, z, forces, qdd = euler_step(state.q, state.qd, state.bristle_state,
+                                           (float(drive[0]), float(drive[1]), float(drive[2])),
+                                           (float(disturbance[0]), float(disturbance[1]),
+                                            float(disturbance[2])), dt, *self.kernel_args)
+        return StepResult(PlantState(q, qd, z), forces, qdd)
 
 
 def saturate(drive, limit: float) -> tuple[tuple[float, float, float], bool]:

@@ -1,0 +1,218 @@
+"""The in-process closed loop as one compiled function, for the built-in laws.
+
+The same steps as :func:`pkg_controllers.closed_loop.run_closed_loop`'s Python loop, which
+stays the definition: :class:`LawRunner`'s rules (restart at the first state and after a
+non-finite command, dt from the stamps, the applied drive heard first, saturation) and
+:class:`PlantRun`'s (transport delay, saturation, ``saturation_limit``, the state's bounds),
+calling the very kernels the nodes call (:func:`euler_step`, :func:`slotine_li_terms`,
+:func:`gradient_step`, :func:`fpt_svd_step`). A test holds the two loops equal bit for bit.
+Plug-in laws, and the built-in laws without a kernel here, run the Python loop.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pkg_common.jit import compiled
+from pkg_plant.stepper import euler_step
+
+from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step
+from .slotine_li import AdaptiveSlotineLi, FixedSlotineLi, gradient_step, slotine_li_terms
+
+SLOTINE_LI, FPT_SVD = 0, 1  # the law kernels
+INTERNALS = {SLOTINE_LI: ("p_hat_1", "p_hat_2", "p_hat_3", "S_1", "S_2", "S_3"),
+             FPT_SVD: ("alpha", "alpha_raw", "lambda", "K_n", "xi", "deformed_1", "deformed_2",
+                       "deformed_3", "out_of_region")}
+NO_FAILURE, SATURATED, LEFT_BOUNDS = 0, 1, 2  # how the loop ended
+
+
+def law_kernel(law):
+    """(kind, its arguments) for a built-in law this module runs, or None."""
+    if type(law) in (AdaptiveSlotineLi, FixedSlotineLi):
+        cfg = law.config
+        return SLOTINE_LI, (cfg.trajectory.kernel_args, law._kernel_gains, law._geometry,
+                            law._gain_inv, bool(cfg.adapt), tuple(law.p_hat))
+    if type(law) in (FptSvd, FptSvdLaw):
+        return FPT_SVD, (law.config.trajectory.kernel_args, law._gains, *law.svd.kernel_args)
+    return None
+
+
+def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, effort_limit,
+                 observe_applied: bool, nominal_dt: float, steps: int) -> dict:
+    """The loop's arrays (and how it ended) for ``steps`` steps; ``disturbance``: (steps, 3).
+    ``effort_limit``, ``observe_applied``, ``nominal_dt``: the LawRunner's."""
+    s = settings
+    rows = np.empty((8, steps, 3))
+    internals = np.empty((steps, len(INTERNALS[kind])))
+    fixed = (float(s.dt), int(s.dt_ns), float(s.effort_limit), float(s.saturation_limit),
+             float(s.max_position), float(s.max_velocity), int(s.delay_steps),
+             float(effort_limit), bool(observe_applied), float(nominal_dt))
+    state = (tuple(map(float, initial.q)), tuple(map(float, initial.qd)),
+             tuple(map(float, initial.bristle_state)))
+    if kind == SLOTINE_LI:
+        trajectory, gains, geometry, gain_inv, adapt, p_hat0 = law_args
+        count, ended, info, last = _slotine_li_loop(
+            trajectory, gains, geometry, gain_inv, adapt, p_hat0, plant_args, fixed, state,
+            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
+    else:
+        trajectory, gains, nodes, width, by_q1 = law_args
+        count, ended, info, last = _fpt_svd_loop(
+            trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
+            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
+    return {"count": count, "ended": ended, "info": info, "last": last, "rows": rows,
+            "internals": {name: internals[:count, k].copy()
+                          for k, name in enumerate(INTERNALS[kind])}}
+
+
+@compiled
+def _saturate(drive, limit):
+    """pkg_plant.stepper.saturate: ±limit per axle, and whether it clipped."""
+    a, b, c = drive
+    if -limit <= a <= limit and -limit <= b <= limit and -limit <= c <= limit:
+        return (a, b, c), False
+    return (min(limit, max(-limit, a)), min(limit, max(-limit, b)),
+            min(limit, max(-limit, c))), True
+
+
+@compiled
+def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_limit, rows):
+    """PlantRun.advance for step n: (next state, the drive applied, how it ended, at_limit);
+    records z_n and F_n in ``rows``."""
+    dt, limit, saturation_limit = fixed[0], fixed[2], fixed[3]
+    max_position, max_velocity, delay = fixed[4], fixed[5], fixed[6]
+    q, qd, z = state
+    drive = command
+    if delay > 0:  # step n acts on the answer to state n - k
+        slot = n % delay
+        drive = (in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2])
+        in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2] = command
+    drive, _ = _saturate(drive, limit)
+    a, b, c = drive
+    for k in range(3):
+        rows[2, n, k] = drive[k]
+        rows[5, n, k] = z[k]
+    if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
+        at_limit += 1
+        if at_limit * dt > saturation_limit:
+            for k in range(3):
+                rows[4, n, k] = 0.0
+            return state, drive, 1, at_limit
+    else:
+        at_limit = 0
+    (k1, k2, k3) = plant_args[3], plant_args[4], plant_args[5]
+    nq, nqd, nz, forces, _ = euler_step(q, qd, z, drive, dist, dt, plant_args[0], plant_args[1],
+                                        plant_args[2], k1, k2, k3)
+    for k in range(3):
+        rows[4, n, k] = forces[k]
+    if not (abs(nq[0]) <= max_position and abs(nq[1]) <= max_position
+            and abs(nq[2]) <= max_position and abs(nqd[0]) <= max_velocity
+            and abs(nqd[1]) <= max_velocity and abs(nqd[2]) <= max_velocity
+            and math.isfinite(nz[0]) and math.isfinite(nz[1]) and math.isfinite(nz[2])):
+        return (nq, nqd, nz), drive, 2, at_limit
+    return (nq, nqd, nz), drive, 0, at_limit
+
+
+@compiled
+def _record(n, state, dist, qn, qdn, rows):
+    q, qd, _ = state
+    for k in range(3):
+        rows[0, n, k] = q[k]
+        rows[1, n, k] = qd[k]
+        rows[3, n, k] = dist[k]
+        rows[6, n, k] = qn[k]
+        rows[7, n, k] = qdn[k]
+
+
+@compiled
+def _runner_effort(effort, limit):
+    """LawRunner: a finite command saturated, else zeros and a restart at the next state."""
+    if math.isfinite(effort[0]) and math.isfinite(effort[1]) and math.isfinite(effort[2]):
+        return _saturate(effort, limit)[0], False
+    return (0.0, 0.0, 0.0), True
+
+
+@compiled
+def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, plant_args, fixed,
+                     state, disturbance, rows, internals):
+    dt_ns, effort_limit = fixed[1], fixed[7]
+    steps = disturbance.shape[0]
+    in_flight = np.zeros((max(fixed[6], 1), 3))
+    at_limit = 0
+    p_hat = p_hat0
+    restart = True
+    last_t_ns = 0
+    for n in range(steps):
+        t_ns = n * dt_ns
+        t = t_ns / 1e9
+        if restart:  # SlotineLi.reset: p̂ back to the model's; dt the runner's nominal_dt
+            p_hat, dt = p_hat0, fixed[9]
+            restart = False
+        else:
+            dt = (t_ns - last_t_ns) / 1e9
+        q, qd, _ = state
+        effort, qn, qdn, _, s, ys = slotine_li_terms(t, trajectory, q, qd, gains, p_hat,
+                                                     geometry)
+        internals[n, 0], internals[n, 1], internals[n, 2] = p_hat
+        internals[n, 3], internals[n, 4], internals[n, 5] = s
+        if adapt:
+            p_hat = gradient_step(p_hat, ys, gain_inv, dt)
+        command, restart = _runner_effort(effort, effort_limit)
+        dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
+        _record(n, state, dist, qn, qdn, rows)
+        state, _, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,
+                                                   in_flight, at_limit, rows)
+        last_t_ns = t_ns
+        if ended:
+            return n + 1, ended, at_limit, state
+    return steps, 0, at_limit, state
+
+
+@compiled
+def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
+                  disturbance, rows, internals):
+    dt_ns, effort_limit, observe_applied = fixed[1], fixed[7], fixed[8]
+    gain, offset = gains[11], gains[12]
+    steps = disturbance.shape[0]
+    in_flight = np.zeros((max(fixed[6], 1), 3))
+    at_limit = 0
+    restart = True
+    zero = (0.0, 0.0, 0.0)
+    step_index, integral, has_prev, prev_qd, has_x, x = 0, zero, False, zero, False, zero
+    has_buffer, buffer, last_effort = False, 0.0, zero
+    applied = zero
+    last_t_ns = 0
+    for n in range(steps):
+        t_ns = n * dt_ns
+        t = t_ns / 1e9
+        q, qd, _ = state
+        if restart:  # FptSvd.reset
+            step_index, integral, has_prev, has_x, has_buffer = 0, zero, False, False, False
+            dt = fixed[9]  # the runner's nominal_dt
+            restart = False
+        else:
+            dt = (t_ns - last_t_ns) / 1e9
+            if observe_applied and has_x and applied != last_effort:  # FptSvd.observe_applied
+                x = ((applied[0] - offset) / gain, (applied[1] - offset) / gain,
+                     (applied[2] - offset) / gain)  # fpt_svd.input_for
+        (effort, qn, qdn, _, x, integral, new_buffer, alpha, alpha_raw, lambda_n, k_n, xi,
+         out) = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index,
+                             integral, has_prev, prev_qd, x, has_buffer, buffer)
+        if has_prev:
+            buffer, has_buffer = new_buffer, True
+        has_x, has_prev, prev_qd = True, True, qd
+        step_index += 1
+        last_effort = effort
+        internals[n, 0], internals[n, 1], internals[n, 2] = alpha, alpha_raw, lambda_n
+        internals[n, 3], internals[n, 4] = k_n, xi
+        internals[n, 5], internals[n, 6], internals[n, 7] = x
+        internals[n, 8] = 1.0 if out else 0.0
+        command, restart = _runner_effort(effort, effort_limit)
+        dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
+        _record(n, state, dist, qn, qdn, rows)
+        state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args,
+                                                         fixed, in_flight, at_limit, rows)
+        last_t_ns = t_ns
+        if ended:
+            return n + 1, ended, at_limit, state
+    return steps, 0, at_limit, state
