@@ -148,6 +148,13 @@ def run_point(spec: Spec, law: str, point: dict, values: dict | None = None) -> 
     """One closed loop, as the graph would run it; the metrics of its settled window.
     ``values``: the nodes' parameter values, resolved by the client (``point_values``), so
     that a worker needs the packages alone: no ROS environment, no scenario files."""
+    result = run_loop(values if values is not None else point_values(spec, law, point))
+    return metrics_row(result, spec, metrics.settled_start(result.t, spec.settle))
+
+
+def run_loop(values: dict, compiled: bool = True):
+    """The in-process closed loop of the nodes' parameter ``values`` (a LoopResult); a
+    built-in law runs it compiled unless ``compiled`` is false (pkg_controllers.closed_loop)."""
     from pkg_controllers.closed_loop import run_closed_loop
     from pkg_controllers.laws import configure as configure_controller
     from pkg_controllers.laws import make_law
@@ -156,20 +163,17 @@ def run_point(spec: Spec, law: str, point: dict, values: dict | None = None) -> 
     from pkg_plant.run_settings import configure as configure_plant
     from pkg_plant.stepper import PlantStepper
 
-    if values is None:
-        values = point_values(spec, law, point)
     settings, plant_config, initial = configure_plant(values["plant"])
     disturbance = None
     if settings.use_disturbance:
         config = configure_disturbance(values["disturbance"])
         disturbance = make_profile(config, np.random.default_rng(config.seed))
     controller = values["controller"]
-    result = run_closed_loop(PlantStepper(plant_config),
-                             make_law(configure_controller(controller)), initial,
-                             settings.duration, settings.dt, disturbance,
-                             effort_limit=controller["effort_limit"], settings=settings,
-                             observe_applied=controller["observe_applied"])
-    return metrics_row(result, spec, metrics.settled_start(result.t, spec.settle))
+    return run_closed_loop(PlantStepper(plant_config),
+                           make_law(configure_controller(controller)), initial,
+                           settings.duration, settings.dt, disturbance,
+                           effort_limit=controller["effort_limit"], settings=settings,
+                           observe_applied=controller["observe_applied"], compiled=compiled)
 
 
 def metrics_row(result, spec: Spec, start: float) -> dict:

@@ -95,17 +95,19 @@ def axis_weights(value: float, nodes: np.ndarray, width: float):
     largest weight 1, so the product of two sums stays a normal float."""
     n = nodes.shape[0]
     w = np.empty(n)
-    total = 0.0
+    gaps = np.empty(n)  # (value - node)², written as a product: Python's ** 2 is libm's pow,
+    total = 0.0  # which differs from x·x (numba's) in the last bit for 0.09 % of values
     for i in range(n):
-        w[i] = math.exp(-width * (value - nodes[i]) ** 2)
+        gaps[i] = (value - nodes[i]) * (value - nodes[i])
+        w[i] = math.exp(-width * gaps[i])
         total += w[i]
     if not total > 1e-150:
         nearest = math.inf
         for i in range(n):
-            nearest = min(nearest, (value - nodes[i]) ** 2)
+            nearest = min(nearest, gaps[i])
         total = 0.0
         for i in range(n):
-            w[i] = math.exp(-width * ((value - nodes[i]) ** 2 - nearest))
+            w[i] = math.exp(-width * (gaps[i] - nearest))
             total += w[i]
     return w, total
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from pkg_common.jit import compiled
 from pkg_common.validation import (
     ParameterError,
     require_choice,
@@ -79,7 +80,24 @@ def _windowed(config: DisturbanceConfig, f: Profile) -> Profile:
     def profile(t: float) -> tuple:
         return f(t) if start <= t < stop else (0.0, 0.0, 0.0)
 
+    sines = getattr(f, "sines", None)  # one sinusoid per axle, or a constant: a table too
+    if sines is not None:
+        profile.table = lambda times_ns: sine_table(times_ns, *sines, float(start),
+                                                    float(stop))
     return profile
+
+
+@compiled
+def sine_table(times_ns, amplitude, omega, phase, start: float, stop: float):
+    """(N, 3): a_k sin(w_k t + p_k) at t = t_ns / 1e9 inside [start, stop), else 0 (the
+    profile's own arithmetic, for the compiled in-process loop)."""
+    out = np.zeros((times_ns.shape[0], 3))
+    for i in range(times_ns.shape[0]):
+        t = times_ns[i] / 1e9
+        if start <= t < stop:
+            for k in range(3):
+                out[i, k] = amplitude[k] * math.sin(omega[k] * t + phase[k])
+    return out
 
 
 def _sines(amplitude, omega, phase) -> Profile:
@@ -91,6 +109,7 @@ def _sines(amplitude, omega, phase) -> Profile:
             return (a1 * math.sin(w1 * t + p1), a2 * math.sin(w2 * t + p2),
                     a3 * math.sin(w3 * t + p3))
 
+        one.sines = ((a1, a2, a3), (w1, w2, w3), (p1, p2, p3))
         return one
 
     def f(t: float) -> tuple:
