@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The test command: sets up .venv from requirements.txt, installs Foxglove's parsers from npm
 # (pinned in tests/foxglove/package-lock.json) as an independent bag reader, then runs every
-# package's tests and tests/. Extra arguments go to pytest (e.g. scripts/test.sh -k lugre).
+# package's tests and tests/, after the numerics tests uncompiled. Extra arguments go to pytest
+# (e.g. scripts/test.sh -k lugre).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
@@ -17,6 +18,21 @@ if [ ! -f "$fox/node_modules/.package-lock.json" ] || \
     echo "setup: npm not found; the Foxglove reader test will fail" >&2
   fi
 fi
+# The numeric core is compiled once into numba's on-disk cache (about 11 s on a fresh
+# checkout), so that no node of the first tests compiles while a graph waits for it.
+python -m pkg_controllers.compiled_loop >&2
+# The numerics tests also uncompiled: the same source as plain Python (NUMBA_DISABLE_JIT=1).
+# test_laws' 20 s closed loops are left to the compiled run (75 s more uncompiled); every
+# scenario x law over 20 s is compared uncompiled against compiled in test_compiled.
+uncompiled=(pkg_plant/test/test_friction.py pkg_plant/test/test_model.py
+            pkg_plant/test/test_stepper.py pkg_plant/test/test_protocol.py
+            pkg_controllers/test/test_svd_grid.py pkg_controllers/test/test_law_runner.py
+            pkg_controllers/test/test_rivals.py pkg_disturbance/test/test_profiles.py)
+echo "test: the numerics tests uncompiled (NUMBA_DISABLE_JIT=1)" >&2
+status=0
+NUMBA_DISABLE_JIT=1 python -m pytest -p no:cacheprovider "${uncompiled[@]}" "$@" || status=$?
+[ "$status" -eq 0 ] || [ "$status" -eq 5 ] || exit "$status"  # 5: -k selected none of them
 dirs=()
 for d in pkg_*/test tests; do [ -d "$d" ] && dirs+=("$d"); done
+echo "test: the whole suite, compiled" >&2
 exec python -m pytest -p no:cacheprovider "${dirs[@]}" "$@"

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from pkg_common import jit
 from pkg_plant.protocol import PlantRun, bounds_failure, saturation_failure
 from pkg_plant.run_settings import RunSettings
 from pkg_plant.stepper import ZERO3, PlantState, PlantStepper
@@ -49,11 +50,13 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
     those of a plant node with this ``dt`` and ``duration``. ``observe_applied``: the
     controller's parameter of that name (:class:`LawRunner`). ``compiled``: a built-in law
     with a kernel runs the whole loop compiled (:mod:`.compiled_loop`, equal bit for bit);
-    false, or with ``progress``, every law runs the loop below, step by step."""
+    false, with ``progress`` or with numba disabled, every law runs the loop below, step by
+    step."""
     settings = settings or RunSettings(duration=duration, dt=dt, effort_limit=effort_limit)
     plant = PlantRun(stepper, settings.validate(), initial)
     steps = round(duration / dt)
-    kernel = law_kernel(law) if compiled and progress is None else None
+    # Uncompiled (NUMBA_DISABLE_JIT=1) the step loop below is the faster of the two.
+    kernel = law_kernel(law) if compiled and progress is None and jit.ENABLED else None
     if kernel is not None:
         return _compiled_run(kernel, stepper, plant, settings, initial, disturbance,
                              effort_limit, observe_applied, dt, steps)

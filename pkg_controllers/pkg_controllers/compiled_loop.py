@@ -216,3 +216,34 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         if ended:
             return n + 1, ended, at_limit, state
     return steps, 0, at_limit, state
+
+
+def warm_cache() -> float:
+    """Compile (or load) every kernel and both compiled loops once: a fresh checkout's first
+    runs then start as fast as later ones. Returns the seconds it took."""
+    import time
+
+    from pkg_plant.params import PlantConfig
+    from pkg_plant.stepper import PlantState, PlantStepper
+
+    from .closed_loop import run_closed_loop
+    from .laws import ControllerConfig, make_law
+
+    start = time.perf_counter()
+    for friction in (False, True):
+        for law in ("slotine_li", "fpt_svd"):
+            run_closed_loop(PlantStepper(PlantConfig(friction_enabled=friction)),
+                            make_law(ControllerConfig(law=law)),
+                            PlantState.make((0.6, -0.4, 0.0)), 0.002,
+                            disturbance=_a_sine())
+    return time.perf_counter() - start
+
+
+def _a_sine():
+    from pkg_disturbance.profiles import DisturbanceConfig, make_profile
+
+    return make_profile(DisturbanceConfig(profile="sine"))
+
+
+if __name__ == "__main__":
+    print(f"compiled core: ready in {warm_cache():.1f} s (kernels cached on disk)")

@@ -121,6 +121,9 @@ class FptSvd:
                        gains.buffer_order == "refresh_first", float(gains.x_limit),
                        float(gains.model_gain), float(gains.model_offset),
                        float(gains.effort_limit))
+        # compiled (or loaded from the cache) now, not at a first state
+        fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
+                     *self.svd.kernel_args, 0, ZERO3, True, ZERO3, ZERO3, True, 0.0)
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:

@@ -62,6 +62,10 @@ class SlotineLi:
         self._kernel_gains = (float(config.gains.Lambda), float(config.gains.kd))
         e = config.estimate
         self._geometry = (float(e.L1), float(e.L2), float(e.g), model.is_paper(config.variant))
+        zero = (0.0, 0.0, 0.0)  # compiled (or loaded from the cache) now, not at a first state
+        gradient_step(zero, zero, self._gain_inv, 0.0)
+        slotine_li_terms(0.0, config.trajectory.kernel_args, zero, zero, self._kernel_gains, zero,
+                         self._geometry)
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:

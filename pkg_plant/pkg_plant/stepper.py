@@ -78,6 +78,8 @@ class PlantStepper:
         # (products, paper, friction on, axle 1, 2, 3): euler_step's arguments after dt
         self.kernel_args = (self.config.params.products, model.is_paper(self.config.model),
                             bool(self.config.friction_enabled), *axles)
+        # compiled (or loaded from the cache) now, not at the first step of a realtime loop
+        euler_step(ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, *self.kernel_args)
 
     def friction_at(self, state: PlantState):
         """(F_n, ż_n) per axle at the state; zeros when friction is disabled."""
