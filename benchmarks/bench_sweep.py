@@ -1,6 +1,8 @@
 """Sweep speed: 400 points x 20 s on this machine's cores through a Dask LocalCluster (its
 start-up included), against the serial in-process loop measured in the same run. Targets:
-<= 90 s, and >= 1.8x the serial rate.
+<= 15 s with the compiled loop (issue 27; 90 s before it), and >= 1.8x the serial rate.
+``--map``: a 10,000-point map of 20 s runs (target <= 5 min, memory flat: the process tree's
+RSS at each quarter of the run).
 
 Memory (target: a 10,000-point sweep fits in 1 GiB): the peak resident memory of the whole
 process tree (this process with the client and scheduler, nannies, workers), sampled every
@@ -33,6 +35,7 @@ class PeakMemory:
         import psutil
 
         self.me, self.period, self.peak = psutil.Process(), period, 0
+        self.samples: list[tuple[float, int]] = []  # (time [s], summed RSS [B])
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -47,7 +50,16 @@ class PeakMemory:
                 except psutil.Error:
                     pass  # ended between listing and reading
             self.peak = max(self.peak, total)
+            self.samples.append((time.perf_counter(), total))
             self._stop.wait(self.period)
+
+    def quarters(self) -> list[int]:
+        """The RSS at 25, 50, 75 and 100 % of the sampled time [MiB]."""
+        if not self.samples:
+            return []
+        start, end = self.samples[0][0], self.samples[-1][0]
+        marks = [start + f * (end - start) for f in (0.25, 0.5, 0.75, 1.0)]
+        return [next(rss for t, rss in self.samples if t >= mark) // 2**20 for mark in marks]
 
     def __enter__(self) -> PeakMemory:
         self._thread.start()
@@ -58,20 +70,34 @@ class PeakMemory:
         self._thread.join()
 
 
-def memory_of_many_points(count: int = 10_000) -> None:
-    side = int(round(count ** 0.5 / 2 ** 0.5))  # two laws x side x side ~ count points
+def _square_map(count: int, duration: float, low_scale: float, settle: float, period: float):
+    """Two laws x model scale x friction scale, ~``count`` points, swept: (points, wall [s],
+    its PeakMemory)."""
+    side = int(round((count / 2) ** 0.5))
     spec = Spec(("fpt_svd", "slotine_li"),
-                (Axis("controller:model_scale", tuple(np.linspace(0.5, 1.5, side))),
+                (Axis("controller:model_scale", tuple(np.linspace(low_scale, 1.5, side))),
                  Axis("plant:friction_scale", tuple(np.linspace(0.0, 2.0, side)))),
-                "friction_disturbance", 0.05, 0.0, 1.0)
-    total = 2 * side * side
-    with tempfile.TemporaryDirectory() as tmp, PeakMemory() as peak:
+                "friction_disturbance", duration, settle, 1.0)
+    with tempfile.TemporaryDirectory() as tmp, PeakMemory(period) as peak:
         t0 = time.perf_counter()
         run_sweep(spec, Path(tmp) / "sw", log=lambda m: None)
         wall = time.perf_counter() - t0
+    return 2 * side * side, wall, peak
+
+
+def memory_of_many_points(count: int = 10_000) -> None:
+    total, wall, peak = _square_map(count, 0.05, 0.5, 0.0, 0.1)
     print(f"memory: {total:,} points (0.05 s each) in {wall:.0f} s, peak RSS of the whole "
           f"process tree {peak.peak / 2**20:,.0f} MiB (ratio to 1 GiB: "
           f"{2**30 / peak.peak:.2f})")
+
+
+def map_of_many_points(count: int = 10_000, duration: float = 20.0) -> None:
+    """A map out of reach before the compiled loop."""
+    total, wall, peak = _square_map(count, duration, 0.3, 5.0, 1.0)
+    print(f"map: {total:,} points x {duration:g} s in {wall:.0f} s, start-up included (ratio to "
+          f"5 min: {300 / wall:.2f}); RSS of the process tree at each quarter of the run "
+          f"{peak.quarters()} MiB, peak {peak.peak / 2**20:,.0f} MiB")
 
 
 def main(points: int = 400, serial_points: int = 30) -> None:
@@ -110,11 +136,13 @@ def main(points: int = 400, serial_points: int = 30) -> None:
         wall = time.perf_counter() - t0
     rate = points / wall
     print(f"dask LocalCluster: {points} points x 20 s in {wall:.1f} s, start-up included "
-          f"(ratio to 90 s: {90 / wall:.2f}); {rate:.2f} points/s = {rate / serial_rate:.2f}x "
+          f"(ratio to 15 s: {15 / wall:.2f}); {rate:.2f} points/s = {rate / serial_rate:.2f}x "
           f"the serial loop (target >= 1.8: ratio {rate / serial_rate / 1.8:.2f}); peak RSS "
           f"of the process tree {peak.peak / 2**20:,.0f} MiB")
     if "--no-memory" not in sys.argv:
         memory_of_many_points()
+    if "--map" in sys.argv:
+        map_of_many_points()
 
 
 if __name__ == "__main__":

@@ -14,10 +14,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from pkg_common import jit
 from pkg_plant.protocol import PlantRun, bounds_failure, saturation_failure
 from pkg_plant.run_settings import RunSettings
 from pkg_plant.stepper import ZERO3, PlantState, PlantStepper
+
+from pkg_common import jit
 
 from .compiled_loop import LEFT_BOUNDS, SATURATED, law_kernel, run_compiled
 from .law_runner import LawRunner

@@ -11,6 +11,7 @@ grid point to an already aligned neighbour (order by the best overlap, then sign
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections import deque
@@ -36,39 +37,14 @@ def _align(reference_u, u, d, v):
 class SvdGrid:
     def __init__(self, estimate: PlantParams, gain: float = 10.0, grid=PAPER_GRID,
                  width: float = 4.0, align: bool = True):
-        self.points = np.array([(a, b) for a in grid for b in grid])
         self.width = width
         n = len(grid)
-        us, ds, vs = [], [], []
-        for q1, q2 in self.points:
-            jac = gain * np.linalg.inv(model.inertia((q1, q2, 0.0), estimate))
-            u, d, vt = np.linalg.svd(jac)
-            us.append(u)
-            ds.append(d)
-            vs.append(vt.T)
-        self.u, self.d, self.v = np.array(us), np.array(ds), np.array(vs)
-        if align:
-            self._align_grid(n)
+        self.points, self.u, self.d, self.v = _factors(estimate, float(gain), tuple(grid), align)
         count = len(self.points)  # rows [U (9) | D (3) | V (9)]: one product blends all three
         self._stacked = np.hstack([self.u.reshape(count, 9), self.d, self.v.reshape(count, 9)])
-        self._nodes = tuple(float(a) for a in grid)
         # (nodes, width, [q1 node][q2 node, factors]): blend_kernel's arguments after q1, q2
         self.kernel_args = (np.array(grid, dtype=float), float(width),
                             np.ascontiguousarray(self._stacked.reshape(n, n * 21)))
-
-    def _align_grid(self, n: int) -> None:
-        start = int(np.argmin(np.sum(self.points**2, axis=1)))  # the point nearest (0, 0)
-        done, queue = {start}, deque([start])
-        while queue:
-            i = queue.popleft()
-            r, c = divmod(i, n)
-            for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
-                j = rr * n + cc
-                if 0 <= rr < n and 0 <= cc < n and j not in done:
-                    self.u[j], self.d[j], self.v[j] = _align(
-                        self.u[i], self.u[j], self.d[j], self.v[j])
-                    done.add(j)
-                    queue.append(j)
 
     def weights(self, q1: float, q2: float) -> np.ndarray:
         """The normalised d_ij. They factor, exp(-w(Δ1² + Δ2²)) = exp(-wΔ1²) exp(-wΔ2²), and
@@ -86,6 +62,39 @@ class SvdGrid:
     def blend_flat(self, q1: float, q2: float) -> tuple:
         """U (row-major), D, V (row-major) at (q1, q2) as 21 floats (:func:`blend_kernel`)."""
         return blend_kernel(float(q1), float(q2), *self.kernel_args)
+
+
+@functools.lru_cache(maxsize=64)  # a sweep builds the same grid for each point (10 ms each)
+def _factors(estimate: PlantParams, gain: float, grid: tuple, align: bool):
+    """(points, U, D, V) of gain·Ĥ⁻¹ on the grid, aligned; read-only, as they are shared."""
+    points = np.array([(a, b) for a in grid for b in grid])
+    us, ds, vs = [], [], []
+    for q1, q2 in points:
+        jac = gain * np.linalg.inv(model.inertia((q1, q2, 0.0), estimate))
+        u, d, vt = np.linalg.svd(jac)
+        us.append(u)
+        ds.append(d)
+        vs.append(vt.T)
+    u, d, v = np.array(us), np.array(ds), np.array(vs)
+    if align:
+        _align_grid(points, u, d, v, len(grid))
+    for array in (points, u, d, v):
+        array.flags.writeable = False
+    return points, u, d, v
+
+
+def _align_grid(points, u, d, v, n: int) -> None:
+    start = int(np.argmin(np.sum(points**2, axis=1)))  # the point nearest (0, 0)
+    done, queue = {start}, deque([start])
+    while queue:
+        i = queue.popleft()
+        r, c = divmod(i, n)
+        for rr, cc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            j = rr * n + cc
+            if 0 <= rr < n and 0 <= cc < n and j not in done:
+                u[j], d[j], v[j] = _align(u[i], u[j], d[j], v[j])
+                done.add(j)
+                queue.append(j)
 
 
 @compiled
