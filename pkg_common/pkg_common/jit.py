@@ -1,22 +1,71 @@
 """The one decorator the numeric core is compiled with: numba's ``njit`` in nopython mode.
 
 The decorated functions are the only implementation: the nodes and the in-process loop call
-the same ones. With ``NUMBA_DISABLE_JIT=1`` numba hands back the plain Python functions, so the
-same source runs uncompiled (the numerics tests run both ways). Compiled code is cached on
-disk beside the source (``cache=True``), so a node compiles once, on its first run, and later
-starts load the machine code. No ``fastmath``: IEEE arithmetic in the order written, so that
-compiled and uncompiled runs give the same floats.
+the same ones. With ``NUMBA_DISABLE_JIT=1`` they stay the plain Python functions, so the same
+source runs uncompiled (the numerics tests run both ways). Compiled code is cached on disk
+beside the source (``cache=True``): it is compiled once, on the first run, and later runs load
+it. No ``fastmath``: IEEE arithmetic in the order written, so compiled and uncompiled runs
+give the same floats.
+
+numba itself is imported only when a kernel is first called. Importing it costs a process
+0.5 s, and most of the graph never computes: the disturbance node, the recorder, the live
+view and the orchestrator only import modules that define kernels. At that first call every
+kernel defined so far becomes a numba dispatcher, and the module globals that name one are
+rebound to it: a kernel that calls another is compiled against the callee's dispatcher.
 """
 
 from __future__ import annotations
 
 import os
-
-import numba
+import sys
 
 ENABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")  # what numba itself reads
+_KERNELS: list[Kernel] = []
+_READY = False  # numba imported, every kernel so far a dispatcher
+
+
+class Kernel:
+    """A function to compile, standing in for its numba dispatcher until the first call."""
+
+    def __init__(self, function):
+        self.py_func, self.dispatcher = function, None
+        self.__name__, self.__qualname__ = function.__name__, function.__qualname__
+        self.__module__, self.__doc__ = function.__module__, function.__doc__
+
+    def __call__(self, *args):
+        if self.dispatcher is None:
+            _materialize()
+        return self.dispatcher(*args)
 
 
 def compiled(function):
-    """``function`` compiled with numba (nopython, cached, releasing the GIL)."""
+    """``function`` compiled with numba (nopython, cached, releasing the GIL) at its first
+    call; the plain function when numba is disabled."""
+    if not ENABLED:
+        return function
+    if _READY:
+        return _njit(function)
+    kernel = Kernel(function)
+    _KERNELS.append(kernel)
+    return kernel
+
+
+def _njit(function):
+    import numba
+
     return numba.njit(cache=True, nogil=True)(function)
+
+
+def _materialize() -> None:
+    global _READY
+    for kernel in _KERNELS:
+        if kernel.dispatcher is None:
+            kernel.dispatcher = _njit(kernel.py_func)
+    _READY = True
+    for name, module in list(sys.modules.items()):
+        if not name.startswith("pkg_") or module is None:
+            continue
+        namespace = vars(module)
+        for key, value in list(namespace.items()):
+            if isinstance(value, Kernel) and value.dispatcher is not None:
+                namespace[key] = value.dispatcher
