@@ -65,9 +65,6 @@ class ControllerNode(Node):
         self.config = configure(self._values)
         if self._values["fifo_priority"]:
             apply_fifo_priority(self, self._values["fifo_priority"])
-        self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
-                                self._values["nominal_dt"], self._values["observe_applied"],
-                                self._values["switch_blend"])
         self.refused = 0
         self._max_error = self._values["max_error"]
         self.done = Future()  # only a failure completes it: the plant ends a good run
@@ -81,6 +78,11 @@ class ControllerNode(Node):
         self.source = SingleSource(self, JointState, JOINT_STATES, self._on_state, graph_qos(),
                                    newest_only=self._values["answer_newest"])
         self.create_timer(0.1, self._poll_sources)
+        # After the endpoints: discovery proceeds in the middleware's threads while the
+        # compiled law loads (numba's import and cache, 0.7 s).
+        self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
+                                self._values["nominal_dt"], self._values["observe_applied"],
+                                self._values["switch_blend"])
         e = self.config.estimate
         self.get_logger().info(
             f"controller: law={self.runner.law.name}, model estimate M={e.M}, m1={e.m1}, "

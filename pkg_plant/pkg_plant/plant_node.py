@@ -76,7 +76,6 @@ class PlantNode(Node):
         settings, config, initial = configure(self._values)
         if settings.fifo_priority:
             apply_fifo_priority(self, settings.fifo_priority)
-        self.plant = PlantRun(PlantStepper(config), settings, initial)
         self.done = Future()
         self.failure: str | None = None  # why the run stopped early
         # Transient-local outputs: a recorder that matches a moment after the start still
@@ -93,6 +92,9 @@ class PlantNode(Node):
             self.sub_disturbance = SingleSource(self, JointState, DISTURBANCE,
                                                 self._on_disturbance, graph_qos())
         self.sources = [src for src in (self.sub_command, self.sub_disturbance) if src]
+        # After the endpoints: discovery proceeds in the middleware's threads while the
+        # compiled stepper loads (numba's import and cache, 0.7 s).
+        self.plant = PlantRun(PlantStepper(config), settings, initial)
         self.periods = PeriodStats(round(settings.late_tolerance * 1e9))
         self._started_wall = None
         self._created = self._last_progress = time.monotonic()
