@@ -18,9 +18,9 @@ if [ ! -f "$fox/node_modules/.package-lock.json" ] || \
     echo "setup: npm not found; the Foxglove reader test will fail" >&2
   fi
 fi
-# The numeric core is compiled once into numba's on-disk cache (about 11 s on a fresh
+# The numeric core is compiled once into numba's on-disk cache (11-13 s on a fresh
 # checkout), so that no node of the first tests compiles while a graph waits for it.
-python -m pkg_controllers.compiled_loop >&2
+python -m pkg_bringup.warm >&2
 # The numerics tests also uncompiled: the same source as plain Python (NUMBA_DISABLE_JIT=1).
 # test_laws' 20 s closed loops are left to the compiled run (75 s more uncompiled); every
 # scenario x law over 20 s is compared uncompiled against compiled in test_compiled.

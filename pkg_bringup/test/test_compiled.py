@@ -12,7 +12,8 @@ import pytest
 from pkg_bringup.sweep import Spec, point_values, run_loop
 
 SCENARIOS = ("exact", "imprecise", "friction", "disturbance", "friction_disturbance")
-LAWS = ("slotine_li", "slotine_li_fixed", "fpt_svd")  # the laws with a compiled loop
+LAWS = ("slotine_li", "slotine_li_fixed", "fpt_svd", "rfpt", "slotine_li_sigma",
+        "slotine_li_emod", "slotine_li_deadzone", "slotine_li_projection")  # every built-in
 SERIES = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
           "qd_nominal")
 UNCOMPILED = """

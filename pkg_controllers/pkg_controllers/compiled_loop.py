@@ -17,24 +17,30 @@ import numpy as np
 from pkg_common.jit import compiled
 from pkg_plant.stepper import euler_step
 
-from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step
-from .slotine_li import AdaptiveSlotineLi, FixedSlotineLi, gradient_step, slotine_li_terms
+from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
+from .rfpt import Rfpt, rfpt_terms
+from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
 
-SLOTINE_LI, FPT_SVD = 0, 1  # the law kernels
+SLOTINE_LI, FPT_SVD, RFPT = 0, 1, 2  # the law kernels
 INTERNALS = {SLOTINE_LI: ("p_hat_1", "p_hat_2", "p_hat_3", "S_1", "S_2", "S_3"),
              FPT_SVD: ("alpha", "alpha_raw", "lambda", "K_n", "xi", "deformed_1", "deformed_2",
-                       "deformed_3", "out_of_region")}
+                       "deformed_3", "out_of_region"),
+             RFPT: ("h_norm", "sigma", "deformed_1", "deformed_2", "deformed_3", "out_of_region")}
 NO_FAILURE, SATURATED, LEFT_BOUNDS = 0, 1, 2  # how the loop ended
 
 
 def law_kernel(law):
     """(kind, its arguments) for a built-in law this module runs, or None."""
-    if type(law) in (AdaptiveSlotineLi, FixedSlotineLi):
-        cfg = law.config
+    kind = type(law)
+    if isinstance(law, SlotineLi) and kind.update is SlotineLi.update and \
+            kind.adapted is SlotineLi.adapted and kind.reset is SlotineLi.reset:
+        cfg = law.config  # Slotine-Li and its robust variants: their rule is data
         return SLOTINE_LI, (cfg.trajectory.kernel_args, law._kernel_gains, law._geometry,
-                            law._gain_inv, bool(cfg.adapt), tuple(law.p_hat))
+                            law._gain_inv, bool(cfg.adapt), law.initial_p_hat(), law._rule)
     if type(law) in (FptSvd, FptSvdLaw):
         return FPT_SVD, (law.config.trajectory.kernel_args, law._gains, *law.svd.kernel_args)
+    if type(law) is Rfpt:
+        return RFPT, (law.trajectory.kernel_args, law._gains)
     return None
 
 
@@ -51,14 +57,19 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
     state = (tuple(map(float, initial.q)), tuple(map(float, initial.qd)),
              tuple(map(float, initial.bristle_state)))
     if kind == SLOTINE_LI:
-        trajectory, gains, geometry, gain_inv, adapt, p_hat0 = law_args
+        trajectory, gains, geometry, gain_inv, adapt, p_hat0, (rule, params) = law_args
         count, ended, info, last = _slotine_li_loop(
-            trajectory, gains, geometry, gain_inv, adapt, p_hat0, plant_args, fixed, state,
-            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
-    else:
+            trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params, plant_args, fixed,
+            state, np.ascontiguousarray(disturbance, dtype=float), rows, internals)
+    elif kind == FPT_SVD:
         trajectory, gains, nodes, width, by_q1 = law_args
         count, ended, info, last = _fpt_svd_loop(
             trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
+            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
+    else:
+        trajectory, gains = law_args
+        count, ended, info, last = _rfpt_loop(
+            trajectory, gains, plant_args, fixed, state,
             np.ascontiguousarray(disturbance, dtype=float), rows, internals)
     return {"count": count, "ended": ended, "info": info, "last": last, "rows": rows,
             "internals": {name: internals[:count, k].copy()
@@ -133,8 +144,21 @@ def _runner_effort(effort, limit):
 
 
 @compiled
-def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, plant_args, fixed,
-                     state, disturbance, rows, internals):
+def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
+          at_limit, rows):
+    """The rest of step n once the law has answered: the runner's checks, the record, the
+    plant's advance. (next state, drive applied, how it ended, at_limit, restart the law)."""
+    command, restart = _runner_effort(effort, effort_limit)
+    dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
+    _record(n, state, dist, qn, qdn, rows)
+    state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,
+                                                     in_flight, at_limit, rows)
+    return state, applied, ended, at_limit, restart
+
+
+@compiled
+def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params,
+                     plant_args, fixed, state, disturbance, rows, internals):
     dt_ns, effort_limit = fixed[1], fixed[7]
     steps = disturbance.shape[0]
     in_flight = np.zeros((max(fixed[6], 1), 3))
@@ -156,12 +180,10 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, plant
         internals[n, 0], internals[n, 1], internals[n, 2] = p_hat
         internals[n, 3], internals[n, 4], internals[n, 5] = s
         if adapt:
-            p_hat = gradient_step(p_hat, ys, gain_inv, dt)
-        command, restart = _runner_effort(effort, effort_limit)
-        dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
-        _record(n, state, dist, qn, qdn, rows)
-        state, _, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,
-                                                   in_flight, at_limit, rows)
+            p_hat = adaptation_step(rule, p_hat, ys, s, dt, gain_inv, params)
+        state, _, ended, at_limit, restart = _step(n, effort, effort_limit, disturbance, state,
+                                                   qn, qdn, plant_args, fixed, in_flight,
+                                                   at_limit, rows)
         last_t_ns = t_ns
         if ended:
             return n + 1, ended, at_limit, state
@@ -193,8 +215,7 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         else:
             dt = (t_ns - last_t_ns) / 1e9
             if observe_applied and has_x and applied != last_effort:  # FptSvd.observe_applied
-                x = ((applied[0] - offset) / gain, (applied[1] - offset) / gain,
-                     (applied[2] - offset) / gain)  # fpt_svd.input_for
+                x = input_kernel(applied, gain, offset)
         (effort, qn, qdn, _, x, integral, new_buffer, alpha, alpha_raw, lambda_n, k_n, xi,
          out) = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index,
                              integral, has_prev, prev_qd, x, has_buffer, buffer)
@@ -207,43 +228,51 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         internals[n, 3], internals[n, 4] = k_n, xi
         internals[n, 5], internals[n, 6], internals[n, 7] = x
         internals[n, 8] = 1.0 if out else 0.0
-        command, restart = _runner_effort(effort, effort_limit)
-        dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
-        _record(n, state, dist, qn, qdn, rows)
-        state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args,
-                                                         fixed, in_flight, at_limit, rows)
+        state, applied, ended, at_limit, restart = _step(
+            n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
+            at_limit, rows)
         last_t_ns = t_ns
         if ended:
             return n + 1, ended, at_limit, state
     return steps, 0, at_limit, state
 
 
-def warm_cache() -> float:
-    """Compile (or load) every kernel and both compiled loops once: a fresh checkout's first
-    runs then start as fast as later ones. Returns the seconds it took."""
-    import time
+@compiled
+def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
+    dt_ns, effort_limit, observe_applied = fixed[1], fixed[7], fixed[8]
+    gain, offset = gains[8], gains[9]
+    steps = disturbance.shape[0]
+    in_flight = np.zeros((max(fixed[6], 1), 3))
+    at_limit = 0
+    restart = True
+    zero = (0.0, 0.0, 0.0)
+    integral, has_prev, prev_qd, has_x, x, last_effort = zero, False, zero, False, zero, zero
+    applied = zero
+    last_t_ns = 0
+    for n in range(steps):
+        t_ns = n * dt_ns
+        t = t_ns / 1e9
+        q, qd, _ = state
+        if restart:  # Rfpt.reset
+            integral, has_prev, has_x = zero, False, False
+            dt = fixed[9]  # the runner's nominal_dt
+            restart = False
+        else:
+            dt = (t_ns - last_t_ns) / 1e9
+            if observe_applied and has_x and applied != last_effort:  # Rfpt.observe_applied
+                x = input_kernel(applied, gain, offset)
+        effort, qn, qdn, _, x, integral, h_norm, sigma, out = rfpt_terms(
+            t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x)
+        has_x, has_prev, prev_qd = True, True, qd
+        last_effort = effort
+        internals[n, 0], internals[n, 1] = h_norm, sigma
+        internals[n, 2], internals[n, 3], internals[n, 4] = x
+        internals[n, 5] = 1.0 if out else 0.0
+        state, applied, ended, at_limit, restart = _step(
+            n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
+            at_limit, rows)
+        last_t_ns = t_ns
+        if ended:
+            return n + 1, ended, at_limit, state
+    return steps, 0, at_limit, state
 
-    from pkg_plant.params import PlantConfig
-    from pkg_plant.stepper import PlantState, PlantStepper
-
-    from .closed_loop import run_closed_loop
-    from .laws import ControllerConfig, make_law
-
-    start = time.perf_counter()
-    for friction in (False, True):
-        for law in ("slotine_li", "fpt_svd"):
-            run_closed_loop(PlantStepper(PlantConfig(friction_enabled=friction)),
-                            make_law(ControllerConfig(law=law)),
-                            PlantState.make((0.6, -0.4, 0.0)), 0.002,
-                            disturbance=_a_sine())
-    return time.perf_counter() - start
-
-
-def _a_sine():
-    from pkg_disturbance.profiles import DisturbanceConfig, make_profile
-
-    return make_profile(DisturbanceConfig(profile="sine"))
-
-
-if __name__ == "__main__":
-    print(f"compiled core: ready in {warm_cache():.1f} s (kernels cached on disk)")

@@ -58,7 +58,14 @@ def input_for(effort, gains) -> tuple:
     """The x that the affine model Q = model_gain x + model_offset maps to ``effort``: where
     the iteration continues from a drive it did not choose itself (held, clipped, delayed, or
     another law's at a switch). RFPT's model has the same two fields."""
-    return tuple((f - gains.model_offset) / gains.model_gain for f in effort)
+    return input_kernel((float(effort[0]), float(effort[1]), float(effort[2])),
+                        float(gains.model_gain), float(gains.model_offset))
+
+
+@compiled
+def input_kernel(effort, gain: float, offset: float):
+    """x = (Q - offset) / gain per axle (:func:`input_for`)."""
+    return (effort[0] - offset) / gain, (effort[1] - offset) / gain, (effort[2] - offset) / gain
 
 
 @dataclass(frozen=True)

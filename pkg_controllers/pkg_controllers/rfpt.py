@@ -27,12 +27,16 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import numpy as np
+from pkg_common.jit import compiled
 from pkg_common.validation import ParameterError, require_positive
 from pkg_plant.params import PlantParams
 
 from .fpt_svd import input_for
 from .law import LawOutput
-from .trajectory import NominalTrajectory
+from .trajectory import NominalTrajectory, sample_kernel
+
+ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -59,11 +63,58 @@ class RfptGains:
 
 def rfpt_step(x, h, gains: RfptGains):
     """One RFPT iteration: x_{n+1} from x_n and h = f(x_n) - x^d (sequences of floats)."""
-    norm = math.sqrt(sum(v * v for v in h))
-    if norm < gains.h_min:
-        return tuple(x)
-    factor = gains.B * math.tanh(gains.A * norm)
-    return tuple((1.0 + factor) * xi + factor * gains.K * hi / norm for xi, hi in zip(x, h))
+    return tuple(rfpt_iteration(np.array(x, dtype=float), np.array(h, dtype=float), gains.K,
+                                gains.B, gains.A, gains.h_min).tolist())
+
+
+@compiled
+def rfpt_iteration(x, h, K: float, B: float, A: float, h_min: float):
+    """The module doc's iteration on arrays of any length; x itself below ``h_min``."""
+    norm2 = 0.0
+    for i in range(h.shape[0]):
+        norm2 += h[i] * h[i]
+    norm = math.sqrt(norm2)
+    if norm < h_min:
+        return x.copy()
+    factor = B * math.tanh(A * norm)
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = (1.0 + factor) * x[i] + factor * K * h[i] / norm
+    return out
+
+
+@compiled
+def rfpt_terms(t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x_prev):
+    """One step of :class:`Rfpt`: (Q, q^N, q̇^N, x^d, x, ∫e, ‖h‖, σ, out of region).
+    ``gains``: :attr:`Rfpt._gains`."""
+    P, D, half_i, K, B, A, h_min, x_limit, gain, offset, limit = gains
+    qn, qdn, qddn = sample_kernel(t, trajectory[0], trajectory[1], trajectory[2], trajectory[3])
+    e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]
+    i1, i2, i3 = integral
+    desired = (qddn[0] - D * (qd[0] - qdn[0]) - P * e1 - half_i * i1,  # (16)
+               qddn[1] - D * (qd[1] - qdn[1]) - P * e2 - half_i * i2,
+               qddn[2] - D * (qd[2] - qdn[2]) - P * e3 - half_i * i3)
+    integral = (i1 + dt * e1, i2 + dt * e2, i3 + dt * e3)
+    h_norm = math.nan
+    x = desired
+    if has_prev and has_x:
+        h = np.array(((qd[0] - prev_qd[0]) / dt - desired[0],  # f(x_{n-1}) - x^d
+                      (qd[1] - prev_qd[1]) / dt - desired[1],
+                      (qd[2] - prev_qd[2]) / dt - desired[2]))
+        h_norm = math.sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2])
+        nxt = rfpt_iteration(np.array(x_prev), h, K, B, A, h_min)
+        x = (nxt[0], nxt[1], nxt[2])
+    out = not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])) \
+        or max(abs(x[0]), abs(x[1]), abs(x[2])) > x_limit
+    if out:
+        x = desired
+    effort = (gain * x[0] + offset, gain * x[1] + offset, gain * x[2] + offset)
+    if max(abs(effort[0]), abs(effort[1]), abs(effort[2])) > limit:
+        out = True
+        effort = (min(limit, max(-limit, effort[0])), min(limit, max(-limit, effort[1])),
+                  min(limit, max(-limit, effort[2])))
+    sigma = math.tanh(A * h_norm) if h_norm == h_norm else math.nan
+    return effort, qn, qdn, desired, x, integral, h_norm, sigma, out
 
 
 class Rfpt:
@@ -76,7 +127,14 @@ class Rfpt:
         self.effort_limit = effort_limit
         rate = config.Lambda
         self.P, self.I, self.D = 3 * rate**2, rate**3, 3 * rate  # (16)
+        g = config
+        self._gains = tuple(float(v) for v in (
+            self.P, self.D, 0.5 * self.I, g.K, g.B, g.A, g.h_min, g.x_limit, g.model_gain,
+            g.model_offset, effort_limit))
         self.reset(0.0, None, None)
+        # compiled (or loaded from the cache) now, not at a first state
+        rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains, ZERO3, True,
+                   ZERO3, True, ZERO3)
 
     def reset(self, t: float, q, qd) -> None:
         self.integral = (0.0, 0.0, 0.0)
@@ -96,32 +154,14 @@ class Rfpt:
             self.x = input_for(effort, self.gains)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        g = self.gains
-        qn, qdn, qddn = self.trajectory.sample(t)
-        e = [q[i] - qn[i] for i in range(3)]
-        desired = tuple(qddn[i] - self.D * (qd[i] - qdn[i]) - self.P * e[i]
-                        - 0.5 * self.I * self.integral[i] for i in range(3))  # (16)
-        self.integral = tuple(self.integral[i] + dt * e[i] for i in range(3))
-        h_norm = math.nan
-        if self.prev_qd is None or self.x is None:
-            x = desired
-        else:
-            response = tuple((qd[i] - self.prev_qd[i]) / dt for i in range(3))  # f(x_{n-1})
-            h = tuple(response[i] - desired[i] for i in range(3))
-            h_norm = math.sqrt(sum(v * v for v in h))
-            x = rfpt_step(self.x, h, g)
-        self.prev_qd = tuple(qd)
-        out = not all(map(math.isfinite, x)) or max(map(abs, x)) > g.x_limit
-        if out:
-            x = desired
+        prev_qd, x_prev = self.prev_qd, self.x
+        effort, qn, qdn, desired, x, self.integral, h_norm, sigma, out = rfpt_terms(
+            float(t), float(dt), q, qd, self.trajectory.kernel_args, self._gains, self.integral,
+            prev_qd is not None, prev_qd if prev_qd is not None else ZERO3, x_prev is not None,
+            x_prev if x_prev is not None else ZERO3)
+        self.prev_qd = (qd[0], qd[1], qd[2])
         self.x = x
-        effort = tuple(g.model_gain * v + g.model_offset for v in x)
-        limit = self.effort_limit
-        if max(map(abs, effort)) > limit:
-            out = True
-            effort = tuple(min(limit, max(-limit, f)) for f in effort)
         self.last_effort = effort
-        internals = {"h_norm": h_norm, "sigma": math.tanh(g.A * h_norm) if h_norm == h_norm
-                     else math.nan, "deformed_1": x[0], "deformed_2": x[1],
+        internals = {"h_norm": h_norm, "sigma": sigma, "deformed_1": x[0], "deformed_2": x[1],
                      "deformed_3": x[2], "out_of_region": float(out)}
         return LawOutput(effort, qn, qdn, desired, internals)

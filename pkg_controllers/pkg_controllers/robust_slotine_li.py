@@ -19,7 +19,6 @@ No rclpy.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from pkg_common.validation import (
@@ -32,8 +31,18 @@ from pkg_plant.params import PlantParams
 
 from pkg_plant import model
 
-from .slotine_li import SlotineLi, SlotineLiConfig, SlotineLiGains
+from .slotine_li import (
+    DEADZONE,
+    EMOD,
+    PROJECTION,
+    SIGMA,
+    SlotineLi,
+    SlotineLiConfig,
+    SlotineLiGains,
+)
 from .trajectory import NominalTrajectory
+
+ZERO3, ZERO6 = (0.0,) * 3, (0.0,) * 6
 
 
 @dataclass(frozen=True)
@@ -90,54 +99,41 @@ class _Robust(SlotineLi):
 
     def __init__(self, config: SlotineLiGains, estimate: PlantParams,
                  trajectory: NominalTrajectory, variant: str = "paper"):
+        self.p_model = tuple(model.parameter_vector(estimate).tolist())  # p̂₀, for rule()
         super().__init__(SlotineLiConfig(estimate, config, trajectory, variant))
         self.name = self.NAME
-        self.p_model = tuple(model.parameter_vector(estimate).tolist())  # p̂₀
 
 
 class SigmaModification(_Robust):
     Config = SigmaGains
     NAME = "slotine_li_sigma"
 
-    def adapted(self, p_hat, ys, s, dt):
-        g, sigma, p0 = self._gain_inv, self.config.gains.sigma, self.p_model
-        return tuple((p_hat[i] - dt * g[i] * (ys[i] - sigma * p0[i])) / (1 + dt * g[i] * sigma)
-                     for i in range(3))
+    def rule(self):
+        return SIGMA, (float(self.config.gains.sigma), 0.0, *self.p_model, *ZERO6)
 
 
 class EModification(_Robust):
     Config = EmodGains
     NAME = "slotine_li_emod"
 
-    def adapted(self, p_hat, ys, s, dt):
-        g = self._gain_inv
-        leak = self.config.gains.sigma_e * math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-        return tuple((p_hat[i] - dt * g[i] * ys[i]) / (1 + dt * g[i] * leak) for i in range(3))
+    def rule(self):
+        return EMOD, (float(self.config.gains.sigma_e), 0.0, *ZERO3, *ZERO6)
 
 
 class DeadZone(_Robust):
     Config = DeadzoneGains
     NAME = "slotine_li_deadzone"
 
-    def adapted(self, p_hat, ys, s, dt):
+    def rule(self):
         gains = self.config.gains
-        norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-        weight = min(1.0, (norm - gains.e0) / gains.ramp) if norm > gains.e0 else 0.0
-        if weight == 0.0:
-            return p_hat
-        g = self._gain_inv
-        return tuple(p_hat[i] - dt * weight * g[i] * ys[i] for i in range(3))
+        return DEADZONE, (float(gains.e0), float(gains.ramp), *ZERO3, *ZERO6)
 
 
 class Projection(_Robust):
     Config = ProjectionGains
     NAME = "slotine_li_projection"
 
-    def adapted(self, p_hat, ys, s, dt):
-        low, high = self.config.gains.p_min, self.config.gains.p_max
-        p1, p2, p3 = super().adapted(p_hat, ys, s, dt)
-        m1, m2, cart = (min(high[i], max(low[i], m)) for i, m in
-                        enumerate((p1, p2, p3 - p1 - p2)))
-        if (m1, m2, cart) == (p1, p2, p3 - p1 - p2):
-            return p1, p2, p3  # inside the box: the plain step, bit for bit
-        return m1, m2, cart + m1 + m2
+    def rule(self):
+        gains = self.config.gains
+        return PROJECTION, (0.0, 0.0, *ZERO3, *(float(v) for v in gains.p_min),
+                            *(float(v) for v in gains.p_max))

@@ -62,14 +62,19 @@ class SlotineLi:
         self._kernel_gains = (float(config.gains.Lambda), float(config.gains.kd))
         e = config.estimate
         self._geometry = (float(e.L1), float(e.L2), float(e.g), model.is_paper(config.variant))
+        self._rule = self.rule()
         zero = (0.0, 0.0, 0.0)  # compiled (or loaded from the cache) now, not at a first state
-        gradient_step(zero, zero, self._gain_inv, 0.0)
+        adaptation_step(self._rule[0], zero, zero, zero, 0.0, self._gain_inv, self._rule[1])
         slotine_li_terms(0.0, config.trajectory.kernel_args, zero, zero, self._kernel_gains, zero,
                          self._geometry)
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
-        self.p_hat = tuple(model.parameter_vector(self.config.estimate).tolist())
+        self.p_hat = self.initial_p_hat()
+
+    def initial_p_hat(self) -> tuple:
+        """p̂ at a (re)start: the model estimate's p = [m1, m2, M + m1 + m2]."""
+        return tuple(model.parameter_vector(self.config.estimate).tolist())
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
         """Taking over from another law: keep its p̂ where it has one (every Slotine-Li
@@ -91,9 +96,15 @@ class SlotineLi:
             self.p_hat = self.adapted(p_hat, ys, s, dt)
         return LawOutput(effort, qn, qdn, vd, internals)
 
+    def rule(self):
+        """(the adaptation rule, its parameters) for :func:`adaptation_step`: the robust
+        variants (pkg_controllers.robust_slotine_li) choose theirs."""
+        return GRADIENT, (0.0,) * 11
+
     def adapted(self, p_hat, ys, s, dt: float):
-        """p̂_{n+1} from dp̂/dt = -G⁻¹ Yᵀ S (explicit Euler); the robust variants override it."""
-        return gradient_step(p_hat, ys, self._gain_inv, float(dt))
+        """p̂_{n+1} by the law's rule (:func:`adaptation_step`)."""
+        return adaptation_step(self._rule[0], p_hat, ys, s, float(dt), self._gain_inv,
+                               self._rule[1])
 
 
 @compiled
@@ -115,6 +126,44 @@ def slotine_li_terms(t: float, trajectory, q, qd, gains, p_hat, geometry):
               y31 * p1 + y32 * p2 + y33 * p3 - kd * s[2])  # eq (3)
     ys = (y11 * s[0] + y31 * s[2], y22 * s[1] + y32 * s[2], y33 * s[2])  # Yᵀ S
     return effort, qn, qdn, vd, s, ys
+
+
+GRADIENT, SIGMA, EMOD, DEADZONE, PROJECTION = 0, 1, 2, 3, 4  # the adaptation rules
+
+
+@compiled
+def adaptation_step(rule: int, p_hat, ys, s, dt: float, gain_inv, params):
+    """p̂_{n+1} by the rule (pkg_controllers.robust_slotine_li's doc has their equations).
+    ``params``: (σ | σ_e | e0, ramp, p̂₀ (3), p_min (3), p_max (3))."""
+    g = gain_inv
+    if rule == SIGMA:
+        sigma = params[0]
+        return ((p_hat[0] - dt * g[0] * (ys[0] - sigma * params[2])) / (1 + dt * g[0] * sigma),
+                (p_hat[1] - dt * g[1] * (ys[1] - sigma * params[3])) / (1 + dt * g[1] * sigma),
+                (p_hat[2] - dt * g[2] * (ys[2] - sigma * params[4])) / (1 + dt * g[2] * sigma))
+    if rule == EMOD:
+        leak = params[0] * math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        return ((p_hat[0] - dt * g[0] * ys[0]) / (1 + dt * g[0] * leak),
+                (p_hat[1] - dt * g[1] * ys[1]) / (1 + dt * g[1] * leak),
+                (p_hat[2] - dt * g[2] * ys[2]) / (1 + dt * g[2] * leak))
+    if rule == DEADZONE:
+        e0, ramp = params[0], params[1]
+        norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+        weight = min(1.0, (norm - e0) / ramp) if norm > e0 else 0.0
+        if weight == 0.0:
+            return p_hat
+        return (p_hat[0] - dt * weight * g[0] * ys[0], p_hat[1] - dt * weight * g[1] * ys[1],
+                p_hat[2] - dt * weight * g[2] * ys[2])
+    p1, p2, p3 = gradient_step(p_hat, ys, gain_inv, dt)
+    if rule != PROJECTION:
+        return p1, p2, p3
+    cart = p3 - p1 - p2  # the masses m1, m2, M kept in [p_min, p_max]
+    m1 = min(params[8], max(params[5], p1))
+    m2 = min(params[9], max(params[6], p2))
+    mc = min(params[10], max(params[7], cart))
+    if m1 == p1 and m2 == p2 and mc == cart:
+        return p1, p2, p3  # inside the box: the plain step, bit for bit
+    return m1, m2, mc + m1 + m2
 
 
 @compiled
