@@ -199,10 +199,10 @@ def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
 def test_messages_the_recorder_never_acknowledged_fail_the_run(tmp_path):
     """A recorder stopped from the start of the run until after the plant's last step never
     acknowledges: the plant (which waits for the acknowledgements at shutdown) says which
-    topics, exits 1, and the run fails, whatever the bag then holds. The run is short (0.5 s):
-    past about 500 states the stopped reader's shared-memory port is full, and each step then
-    stalls for seconds. A 3 s run took 12-21 s so, and past Fast DDS's 20 s lease the stopped
-    recorder was dropped, leaving nothing unacknowledged (CI, 2026-12-17)."""
+    topics, exits 1, and the run fails, whatever the bag then holds. The run is short (0.5 s,
+    0.26 s wall, no stall): with the recorder stopped, a 3 s run stalled for seconds at a time
+    (12-21 s wall, 3-5 resends), and past Fast DDS's 20 s lease the stopped recorder was
+    dropped, leaving nothing unacknowledged (CI, 2026-12-17)."""
     out = tmp_path / "run"
     code, stderr = run_with_the_recorder_stopped(
         out, ["--scenario", "friction", "--law", "slotine_li", "--duration", "0.5"],
