@@ -398,7 +398,14 @@ def parse_args(argv):
 
 
 def _preload_analysis() -> None:
-    """Import the analysis while the graph runs (0.4 s of imports off the end of the run)."""
+    """Import the analysis while the graph runs (0.4 s of imports off the end of the run),
+    in a thread under SCHED_IDLE: once the nodes started in 1.7 s (issue 27), its 0.8 s of
+    CPU fell in the run's first second, and the plant's first 5 s ran at 1.49-1.58x real
+    time against 1.66-1.77x (two pairs)."""
+    try:
+        os.sched_setscheduler(threading.get_native_id(), os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        pass
     try:
         import pkg_analysis.analyze  # noqa: F401
     except Exception:  # noqa: BLE001 - the import at the end reports any real problem

@@ -12,6 +12,13 @@ numba itself is imported only when a kernel is first called. Importing it costs 
 view and the orchestrator only import modules that define kernels. At that first call every
 kernel defined so far becomes a numba dispatcher, and the module globals that name one are
 rebound to it: a kernel that calls another is compiled against the callee's dispatcher.
+
+Before that, a kernel is looked up in the ahead-of-time build of the same source
+(:mod:`pkg_common.aot`, made by ``python -m pkg_bringup.warm``): where it is current and one
+of its exports admits the arguments, the call goes there and numba is never imported. That is
+how the plant, the controller and the disturbance node run; the in-process loop, whose
+kernels are not built ahead of time, imports numba at its first call, and from then on every
+kernel goes through numba's dispatchers.
 """
 
 from __future__ import annotations
@@ -22,18 +29,24 @@ import sys
 ENABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")  # what numba itself reads
 _KERNELS: list[Kernel] = []
 _READY = False  # numba imported, every kernel so far a dispatcher
+_AHEAD: dict | None = None  # the ahead-of-time exports, once looked for
 
 
 class Kernel:
     """A function to compile, standing in for its numba dispatcher until the first call."""
 
     def __init__(self, function):
-        self.py_func, self.dispatcher = function, None
+        self.py_func, self.dispatcher, self.ahead = function, None, None
         self.__name__, self.__qualname__ = function.__name__, function.__qualname__
         self.__module__, self.__doc__ = function.__module__, function.__doc__
 
     def __call__(self, *args):
         if self.dispatcher is None:
+            if self.ahead is None:
+                self.ahead = _ahead_of_time().get(f"{self.__module__}.{self.__qualname__}", ())
+            for export, fits in self.ahead:
+                if fits(*args):
+                    return export(*args)
             _materialize()
         return self.dispatcher(*args)
 
@@ -48,6 +61,25 @@ def compiled(function):
     kernel = Kernel(function)
     _KERNELS.append(kernel)
     return kernel
+
+
+def mode() -> str:
+    """How kernels run in this process so far: "python" (numba disabled), "ahead of time"
+    (the extension module, numba not imported), "jit" (numba's dispatchers), or "unused"."""
+    if not ENABLED:
+        return "python"
+    if _READY:
+        return "jit"
+    return "ahead of time" if any(k.ahead for k in _KERNELS) else "unused"
+
+
+def _ahead_of_time() -> dict:
+    global _AHEAD
+    if _AHEAD is None:
+        from . import aot
+
+        _AHEAD = aot.load()
+    return _AHEAD
 
 
 def _njit(function):

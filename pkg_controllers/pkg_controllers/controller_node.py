@@ -34,6 +34,8 @@ from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
+from pkg_common import jit
+
 from .law_runner import LawRunner
 from .laws import configure, defaults, make_law
 
@@ -79,7 +81,7 @@ class ControllerNode(Node):
                                    newest_only=self._values["answer_newest"])
         self.create_timer(0.1, self._poll_sources)
         # After the endpoints: discovery proceeds in the middleware's threads while the
-        # compiled law loads (numba's import and cache, 0.7 s).
+        # compiled law loads (ahead of time: 0.1 s; numba's import and cache: 0.65 s).
         self.runner = LawRunner(make_law(self.config), self._values["effort_limit"],
                                 self._values["nominal_dt"], self._values["observe_applied"],
                                 self._values["switch_blend"])
@@ -160,6 +162,7 @@ class ControllerNode(Node):
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "
                                f"from strangers {self.source.chain.refused}, passed over for a "
                                f"newer state {self.source.skipped}")
+        self.get_logger().info(f"controller: the numeric core ran {jit.mode()}")
         if path := self._values.get("status_file"):
             status = {"node": "controller", "failure": self.failure, "refused": self.refused,
                       "refused_by_topic": {JOINT_STATES: self.source.chain.refused},

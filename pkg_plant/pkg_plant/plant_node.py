@@ -39,6 +39,8 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from pkg_common import jit
+
 from .protocol import PeriodStats, PlantRun
 from .run_settings import configure, defaults
 from .stepper import PlantStepper
@@ -93,7 +95,7 @@ class PlantNode(Node):
                                                 self._on_disturbance, graph_qos())
         self.sources = [src for src in (self.sub_command, self.sub_disturbance) if src]
         # After the endpoints: discovery proceeds in the middleware's threads while the
-        # compiled stepper loads (numba's import and cache, 0.7 s).
+        # compiled stepper loads (ahead of time: 0.1 s; numba's import and cache: 0.65 s).
         self.plant = PlantRun(PlantStepper(config), settings, initial)
         self.periods = PeriodStats(round(settings.late_tolerance * 1e9))
         self._started_wall = None
@@ -325,6 +327,7 @@ class PlantNode(Node):
             summary = self.plant.summary(wall)
             if self.settings.sync == "realtime":
                 summary += self.periods.summary(self.plant.step, self.plant.counts["stale"])
+            self.get_logger().info(f"plant: the numeric core ran {jit.mode()}")
             if message is None:
                 self.get_logger().info(f"plant: done: {summary}")
             else:

@@ -1,0 +1,181 @@
+"""The numeric core built ahead of time (numba.pycc): an extension module of the same kernels
+that a node loads in milliseconds, without importing numba.
+
+numba's import and its first cache load cost a process 0.65 s of CPU (measured: import
+0.35 s, the first kernel from the cache 0.30 s). The plant and the controller each paid it at
+start-up, on two cores shared with the rest of the graph. The extension module holds the same
+kernels compiled by the same LLVM from the same source, one export per signature seen in
+``python -m pkg_bringup.warm``; :mod:`pkg_common.jit` binds a kernel to it when it is present
+and current, and to numba's dispatcher otherwise.
+
+An export takes its arguments on trust: numba.pycc's wrapper reads a list as a tuple and an
+int array as a float one without an error, or crashes the process (measured: a list for a
+3-tuple segfaults). So each export has a guard, generated from its signature: tuples by
+length, arrays by dtype, rank and contiguity, and, where a kernel has more than one
+signature, scalars by type. A call that no guard admits goes to numba's JIT.
+
+The module is current when the manifest's key matches: the numba and Python versions and the
+SHA-256 of every source file that defines a kernel, and of this file and jit.py. A changed
+kernel, or another numba, leaves the module unused until ``warm`` builds it again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+DIRECTORY = Path(__file__).with_name("_aot")
+NAME = "_lab_core"
+MANIFEST = DIRECTORY / "manifest.json"
+# The whole in-process loop runs where numba is imported anyway (sweeps, tests, scripts):
+# building it ahead of time too would double the build for no node.
+JIT_ONLY = ("pkg_controllers.compiled_loop",)
+DISABLE = "LAB_NO_AOT"  # set to 1: every kernel through numba's JIT
+
+
+def _numba_version() -> str:
+    from importlib.metadata import version
+
+    return version("numba")
+
+
+def _file_of(module: str) -> Path:
+    loaded = sys.modules.get(module)
+    if loaded is not None and getattr(loaded, "__file__", None):
+        return Path(loaded.__file__)
+    spec = importlib.util.find_spec(module)
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError(module)
+    return Path(spec.origin)
+
+
+def _key(modules: list[str]) -> str:
+    digest = hashlib.sha256(f"{_numba_version()}|{sys.version}|{sys.platform}".encode())
+    for module in sorted({*modules, "pkg_common.jit", "pkg_common.aot"}):
+        digest.update(module.encode() + b"\0" + _file_of(module).read_bytes())
+    return digest.hexdigest()
+
+
+# ---- the guards --------------------------------------------------------------------------
+
+def _spec(numba_type):
+    """An argument's type as JSON: "f", "i", "b"; ["t", [...]]; ["a", dtype, ndim]."""
+    from numba.core import types
+
+    if isinstance(numba_type, types.BaseTuple):
+        return ["t", [_spec(t) for t in numba_type.types]]
+    if isinstance(numba_type, types.Array):
+        if numba_type.layout != "C":
+            raise TypeError(f"array layout {numba_type.layout}")
+        return ["a", str(numba_type.dtype), numba_type.ndim]
+    if isinstance(numba_type, types.Boolean):
+        return "b"
+    if isinstance(numba_type, types.Integer):
+        return "i"
+    if isinstance(numba_type, types.Float):
+        return "f"
+    raise TypeError(f"no guard for {numba_type}")
+
+
+def _condition(spec, name: str, strict: bool) -> str:
+    if spec == "f":
+        return f"isinstance({name}, _float)" if strict else ""
+    if spec == "i":
+        return f"(isinstance({name}, _int) and not isinstance({name}, _bool))" if strict else ""
+    if spec == "b":
+        return f"isinstance({name}, _bool)" if strict else ""
+    if spec[0] == "a":
+        return (f"(type({name}) is _ndarray and {name}.dtype == _{spec[1]} and "
+                f"{name}.ndim == {spec[2]} and {name}.flags.c_contiguous)")
+    parts = [f"isinstance({name}, tuple)", f"len({name}) == {len(spec[1])}"]
+    for i, item in enumerate(spec[1]):
+        inner = _condition(item, f"{name}[{i}]", strict)
+        if inner:
+            parts.append(inner)
+    return "(" + " and ".join(parts) + ")"
+
+
+def guard(specs: list, strict: bool):
+    """A function of the export's arguments: true where the export reads them as numba
+    would type them."""
+    import numpy as np
+
+    names = [f"a{i}" for i in range(len(specs))]
+    tests = [c for c in (_condition(s, n, strict) for s, n in zip(specs, names)) if c]
+    source = f"def fits({', '.join(names)}):\n    return {' and '.join(tests) or 'True'}\n"
+    namespace = {"_ndarray": np.ndarray, "_float": (float, np.floating),
+                 "_int": (int, np.integer), "_bool": (bool, np.bool_),
+                 "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64)}
+    exec(compile(source, "<aot guard>", "exec"), namespace)
+    return namespace["fits"]
+
+
+# ---- build and load ----------------------------------------------------------------------
+
+def build(kernels, log=print) -> Path:
+    """The extension module of every kernel's signatures so far (their dispatchers must have
+    run: ``warm`` runs every law's loop and its step-by-step Python loop first)."""
+    from numba.pycc import CC
+
+    DIRECTORY.mkdir(exist_ok=True)
+    cc = CC(NAME)
+    # Built aside and renamed into place: a running node keeps the module it mapped.
+    staging = Path(tempfile.mkdtemp(dir=DIRECTORY, prefix=".build-"))
+    cc.output_dir = str(staging)
+    exports, modules = {}, set()
+    for kernel in kernels:
+        modules.add(kernel.__module__)
+        if kernel.__module__ in JIT_ONLY or kernel.dispatcher is None:
+            continue
+        entries = []
+        for i, signature in enumerate(kernel.dispatcher.signatures):
+            full = kernel.dispatcher.overloads[signature].signature
+            try:
+                specs = [_spec(t) for t in full.args]
+            except TypeError as err:
+                log(f"aot: {kernel.__qualname__} {full}: left to the JIT ({err})")
+                continue
+            symbol = f"{kernel.__name__}__{i}"
+            cc.export(symbol, full)(kernel.py_func)
+            entries.append([symbol, specs])
+        if entries:
+            exports[f"{kernel.__module__}.{kernel.__qualname__}"] = entries
+    MANIFEST.unlink(missing_ok=True)  # a half-built module is never current
+    try:
+        cc.compile()
+        os.replace(staging / cc.output_file, DIRECTORY / cc.output_file)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    manifest = {"key": _key(sorted(modules)), "modules": sorted(modules), "exports": exports}
+    with tempfile.NamedTemporaryFile("w", dir=DIRECTORY, delete=False) as out:
+        json.dump(manifest, out, indent=1)
+    os.replace(out.name, MANIFEST)
+    return DIRECTORY / cc.output_file
+
+
+def load() -> dict:
+    """{kernel's qualified name: [(export, guard), ...]} of the current module; empty where
+    there is none, it is stale, or LAB_NO_AOT is set."""
+    if os.environ.get(DISABLE, "0") not in ("", "0"):
+        return {}
+    try:
+        manifest = json.loads(MANIFEST.read_text())
+        if manifest["key"] != _key(manifest["modules"]):
+            return {}
+        found = sorted(DIRECTORY.glob(f"{NAME}.*.so")) + sorted(DIRECTORY.glob(f"{NAME}.*.pyd"))
+        spec = importlib.util.spec_from_file_location(NAME, found[0])
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    except (OSError, ValueError, KeyError, IndexError, ImportError):
+        return {}
+    out = {}
+    for name, entries in manifest["exports"].items():
+        strict = len(entries) > 1
+        out[name] = [(getattr(module, symbol), guard(specs, strict)) for symbol, specs in entries]
+    return out
