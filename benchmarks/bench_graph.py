@@ -6,7 +6,8 @@ same run (benchmarks.bare_graph: the same seven topics and handshake, raw bytes,
 - the full graph with recording (friction_disturbance, fpt_svd, 20 s), separate processes and
   composed: the plant's own x real time, and the ratios to 2x / 5x real time and to the limits;
 - run_experiment.sh end to end (start-up, run, shutdown, metrics), and the start-up alone: from
-  launching the script to the plant's first step;
+  launching the script to the plant's first step; then the start-up with the nodes' kernels
+  built ahead of time against numba's cached JIT (interleaved pairs);
 - every run's bag holds every message (a fast run that lost some is an error, not a figure).
 
 Targets (the speed issue): separate >= 2x real time and >= 0.8 of its limit; composed >= 5x
@@ -58,7 +59,8 @@ def bare(composed: bool, steps: int = 5000) -> float:
     return float(re.search(r"steps/s (\d+)", out).group(1))
 
 
-def experiment(compose: bool, duration: float = 20.0) -> tuple[float, float, float]:
+def experiment(compose: bool, duration: float = 20.0,
+               extra_env: dict | None = None) -> tuple[float, float, float]:
     """(plant's x real time, the whole command's x real time, start-up s)."""
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "run"
@@ -66,7 +68,8 @@ def experiment(compose: bool, duration: float = 20.0) -> tuple[float, float, flo
                 "friction_disturbance", "--law", "fpt_svd", "--duration", str(duration),
                 "--out", str(out)] + (["--compose"] if compose else [])
         launched = time.time()
-        proc = subprocess.run(args, capture_output=True, text=True, env=env(), timeout=600)
+        proc = subprocess.run(args, capture_output=True, text=True,
+                              env={**env(), **(extra_env or {})}, timeout=600)
         wall = time.time() - launched
         if proc.returncode != 0:
             raise RuntimeError(proc.stderr[-2000:])
@@ -111,5 +114,23 @@ def main(reps: int = 3) -> None:
               f"{2 / startup:.2f})", flush=True)
 
 
+def startup_pairs(reps: int = 3) -> None:
+    """Start-up with the nodes' kernels built ahead of time (pkg_common.aot) against numba's
+    cached JIT (LAB_NO_AOT=1), interleaved pairs of 2 s runs, medians."""
+    times = {"ahead of time": [], "numba JIT": []}
+    for rep in range(reps):
+        order = list(times) if rep % 2 == 0 else list(times)[::-1]
+        for mode in order:
+            extra = {"LAB_NO_AOT": "1"} if mode == "numba JIT" else {}
+            times[mode].append(experiment(False, 2.0, extra)[2])
+        print(f"start-up pair {rep + 1}/{reps}: " + ", ".join(
+            f"{mode} {values[-1]:.2f} s" for mode, values in times.items()), flush=True)
+    ahead, jit = median(times["ahead of time"]), median(times["numba JIT"])
+    print(f"start-up: medians of {reps}: kernels built ahead of time {ahead:.2f} s, numba's "
+          f"cached JIT {jit:.2f} s (ratio {jit / ahead:.2f}); ratio to 2 s: {2 / ahead:.2f}",
+          flush=True)
+
+
 if __name__ == "__main__":
     main()
+    startup_pairs()

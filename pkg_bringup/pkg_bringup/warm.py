@@ -18,11 +18,13 @@ def warm_cache() -> float:
     time, 0.4 s from the cache)."""
     from pkg_controllers.closed_loop import run_closed_loop
     from pkg_controllers.laws import BUILTIN, ControllerConfig, make_law
+    from pkg_controllers.trajectory import NominalTrajectory
     from pkg_disturbance.profiles import DisturbanceConfig, make_profile
     from pkg_plant.params import PlantConfig
     from pkg_plant.stepper import PlantState, PlantStepper
 
     start = time.perf_counter()
+    NominalTrajectory().sample(0.0)  # the analysis and the live view draw q^N(t)
     for friction in (False, True):
         for law in BUILTIN:
             for compiled in (True, False):

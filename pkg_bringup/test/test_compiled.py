@@ -1,6 +1,12 @@
-"""The compiled core (issue 27) against its own source: the compiled in-process loop equals
-the step-by-step Python loop bit for bit, and the whole source run uncompiled
-(``NUMBA_DISABLE_JIT=1``, plain Python) agrees with it, every scenario x law over 20 s."""
+"""The compiled core (issue 27) against its own source, every scenario x law over 20 s:
+
+- the compiled in-process loop (numba's JIT) equals the step-by-step Python loop bit for bit,
+  with its kernels built ahead of time (as the nodes run them: pkg_common.aot) and through
+  numba's dispatchers (as they run without the ahead-of-time module);
+- the whole source run uncompiled (``NUMBA_DISABLE_JIT=1``, plain Python) agrees with it.
+
+The step-by-step and uncompiled runs are child processes, started together and compared as
+they finish (two cores: about 80 s of runs in about 50 s)."""
 
 import os
 import subprocess
@@ -14,20 +20,21 @@ from pkg_bringup.sweep import Spec, point_values, run_loop
 SCENARIOS = ("exact", "imprecise", "friction", "disturbance", "friction_disturbance")
 LAWS = ("slotine_li", "slotine_li_fixed", "fpt_svd", "rfpt", "slotine_li_sigma",
         "slotine_li_emod", "slotine_li_deadzone", "slotine_li_projection")  # every built-in
+CASES = [f"{s}:{law}" for s in SCENARIOS for law in LAWS]
 SERIES = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
           "qd_nominal")
-UNCOMPILED = """
+CHILD = """
 import sys
 import numpy as np
 from pkg_common import jit
 from pkg_bringup.sweep import Spec, point_values, run_loop
-assert not jit.ENABLED
 out = {}
 for scenario, law in (a.split(":") for a in sys.argv[2:]):
-    r = run_loop(point_values(Spec((law,), (), scenario, 20.0, 0.5, 1.0), law, {}))
+    r = run_loop(point_values(Spec((law,), (), scenario, 20.0, 0.5, 1.0), law, {}),
+                 compiled=False)
     out.update({f"{scenario}:{law}:{k}": getattr(r, k) for k in %r})
     out.update({f"{scenario}:{law}:internals:{k}": v for k, v in r.internals.items()})
-np.savez(sys.argv[1], **out)
+np.savez(sys.argv[1], mode=jit.mode(), **out)
 """ % (SERIES,)
 
 
@@ -35,35 +42,82 @@ def values(scenario: str, law: str) -> dict:
     return point_values(Spec((law,), (), scenario, 20.0, 0.5, 1.0), law, {})
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS)
+def series_of(result) -> dict:
+    return {**{k: getattr(result, k) for k in SERIES},
+            **{f"internals:{k}": v for k, v in result.internals.items()}}
+
+
+class Child:
+    def __init__(self, target: Path, cases: list, **env):
+        self.target = target
+        self.proc = subprocess.Popen([sys.executable, "-c", CHILD, str(target), *cases],
+                                     env={**os.environ, **env}, stdout=subprocess.PIPE,
+                                     stderr=subprocess.PIPE, text=True,
+                                     cwd=Path(__file__).parent)
+
+    def result(self):
+        _, err = self.proc.communicate(timeout=900)
+        assert self.proc.returncode == 0, err[-3000:]
+        return np.load(self.target)
+
+
+@pytest.fixture(scope="module")
+def children(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("compiled")
+    half = len(CASES) // 2
+    started = {"ahead of time": Child(tmp / "ahead.npz", CASES),
+               "uncompiled 1": Child(tmp / "plain1.npz", CASES[:half], NUMBA_DISABLE_JIT="1"),
+               "uncompiled 2": Child(tmp / "plain2.npz", CASES[half:], NUMBA_DISABLE_JIT="1")}
+    yield started
+    for child in started.values():
+        if child.proc.poll() is None:
+            child.proc.kill()
+            child.proc.communicate()
+
+
+@pytest.fixture(scope="module")
+def compiled_runs():
+    return {case: series_of(run_loop(values(*case.split(":")))) for case in CASES}
+
+
 @pytest.mark.parametrize("law", LAWS)
-def test_the_compiled_loop_equals_the_python_loop_bit_for_bit(scenario, law):
+def test_the_compiled_loop_equals_the_python_loop_through_numba_bit_for_bit(children, law):
+    """The nodes' path where the ahead-of-time module is missing or stale."""
+    scenario = "friction_disturbance"
     compiled, stepwise = (run_loop(values(scenario, law), compiled=c) for c in (True, False))
     assert len(compiled.t) == 20000 and compiled.failure is None
-    for name in SERIES:
-        assert np.array_equal(getattr(compiled, name), getattr(stepwise, name)), name
-    assert compiled.internals.keys() == stepwise.internals.keys()
-    for name, series in compiled.internals.items():
-        assert np.array_equal(series, stepwise.internals[name], equal_nan=True), name
+    got, want = series_of(compiled), series_of(stepwise)
+    assert got.keys() == want.keys()
+    for name, series in got.items():
+        assert np.array_equal(series, want[name], equal_nan=True), name
 
 
-def test_uncompiled_source_agrees_with_the_compiled_within_1e_12(tmp_path):
+def test_the_compiled_loop_equals_the_python_loop_built_ahead_of_time_bit_for_bit(
+        children, compiled_runs):
+    """Every scenario x law: the step-by-step loop in a process that never imports numba
+    (the kernels from pkg_common.aot, as in the plant and controller nodes)."""
+    ahead = children["ahead of time"].result()
+    assert str(ahead["mode"]) == "ahead of time", ("the step-by-step loop did not run ahead "
+                                                  "of time: run python -m pkg_bringup.warm")
+    for case, got in compiled_runs.items():
+        assert {k.split(":", 2)[2] for k in ahead.files if k.startswith(case + ":")} == \
+            set(got), case
+        for name, series in got.items():
+            assert np.array_equal(series, ahead[f"{case}:{name}"], equal_nan=True), (case,
+                                                                                    name)
+
+
+def test_uncompiled_source_agrees_with_the_compiled_within_1e_12(children, compiled_runs):
     """The same source as plain Python: every series within 1e-12 relative of its largest
     value (observed: equal bit for bit; the two run the same IEEE operations in the same
     order, and math.sin / exp / cos are the same libm calls)."""
-    target = tmp_path / "uncompiled.npz"
-    cases = [f"{s}:{law}" for s in SCENARIOS for law in LAWS]
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
-    proc = subprocess.run([sys.executable, "-c", UNCOMPILED, str(target), *cases], env=env,
-                          capture_output=True, text=True, timeout=900, cwd=Path(__file__).parent)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    plain = np.load(target)
+    plain = {}
+    for name in ("uncompiled 1", "uncompiled 2"):
+        result = children[name].result()
+        assert str(result["mode"]) == "python"
+        plain.update({k: result[k] for k in result.files if k != "mode"})
     worst, identical = 0.0, True
-    for case in cases:
-        scenario, law = case.split(":")
-        r = run_loop(values(scenario, law))
-        got = {**{k: getattr(r, k) for k in SERIES},
-               **{f"internals:{k}": v for k, v in r.internals.items()}}
+    for case, got in compiled_runs.items():
         for name, series in got.items():
             other = plain[f"{case}:{name}"]
             scale = max(np.nanmax(np.abs(series)), 1e-300)

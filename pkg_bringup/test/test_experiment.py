@@ -58,8 +58,13 @@ def test_end_to_end_run_leaves_bag_logs_and_metrics(two_runs):
 
 
 def test_graph_equals_in_process_loop_and_itself_bit_for_bit(two_runs):
+    """The nodes run the kernels built ahead of time (pkg_common.aot), the in-process loop
+    numba's JIT of the same source."""
     base, procs = two_runs
     assert all(p.returncode == 0 for p in procs)
+    for node in ("plant", "controller"):
+        log = (base / "run1" / "logs" / f"{node}.log").read_text()
+        assert f"{node}: the numeric core ran ahead of time" in log, log[-2000:]
     states = [read_bag(base / f"run{i}")["/joint_states"].once() for i in (1, 2)]
     assert np.array_equal(states[0].field("position"), states[1].field("position"))
     assert np.array_equal(states[0].field("velocity"), states[1].field("velocity"))

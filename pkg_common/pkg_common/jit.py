@@ -30,6 +30,7 @@ ENABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")  # what numba it
 _KERNELS: list[Kernel] = []
 _READY = False  # numba imported, every kernel so far a dispatcher
 _AHEAD: dict | None = None  # the ahead-of-time exports, once looked for
+_MISSED: list[str] = []  # the call that no ahead-of-time export admitted, if one did not
 
 
 class Kernel:
@@ -47,6 +48,8 @@ class Kernel:
             for export, fits in self.ahead:
                 if fits(*args):
                     return export(*args)
+            if not _READY:
+                _MISSED.append(f"{self.__qualname__}{_shape(args)}")
             _materialize()
         return self.dispatcher(*args)
 
@@ -69,8 +72,18 @@ def mode() -> str:
     if not ENABLED:
         return "python"
     if _READY:
-        return "jit"
+        return "jit" + (f" (numba imported for {_MISSED[0]}: no ahead-of-time export of "
+                        "that signature)" if _MISSED else "")
     return "ahead of time" if any(k.ahead for k in _KERNELS) else "unused"
+
+
+def _shape(value) -> str:
+    """An argument's type as a guard sees it, for the log: (float, (float, float), ...)."""
+    if isinstance(value, tuple) and not isinstance(value, str):
+        return "(" + ", ".join(_shape(v) for v in value) + ")"
+    if hasattr(value, "dtype") and hasattr(value, "ndim"):
+        return f"{value.dtype}[{value.ndim}d]"
+    return type(value).__name__
 
 
 def _ahead_of_time() -> dict:

@@ -131,6 +131,7 @@ class FptSvd:
         # compiled (or loaded from the cache) now, not at a first state
         fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
                      *self.svd.kernel_args, 0, ZERO3, True, ZERO3, ZERO3, True, 0.0)
+        input_for(ZERO3, gains)  # a held drive's x (observe_applied): realtime runs, switches
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:

@@ -135,6 +135,7 @@ class Rfpt:
         # compiled (or loaded from the cache) now, not at a first state
         rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains, ZERO3, True,
                    ZERO3, True, ZERO3)
+        input_for(ZERO3, self.gains)  # a held drive's x (observe_applied): realtime, switches
 
     def reset(self, t: float, q, qd) -> None:
         self.integral = (0.0, 0.0, 0.0)

@@ -1,0 +1,114 @@
+"""The kernels built ahead of time (pkg_common.aot): the guards keep an export from reading
+arguments it would misread, a changed source leaves the module unused, and a node's process
+runs on it without numba."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pkg_common import aot
+
+CHILD_PRELUDE = """
+import sys
+import numpy as np
+from pkg_common import jit
+from pkg_plant.params import PlantConfig
+from pkg_plant.stepper import PlantStepper
+import pkg_plant.stepper as stepper
+from pkg_disturbance import profiles
+args = PlantStepper(PlantConfig(friction_enabled=True)).kernel_args
+q, qd, z = (0.1, 0.2, 0.3), (0.4, -0.5, 0.6), (1e-4, -2e-4, 3e-4)
+"""
+
+
+def child(code: str) -> str:
+    proc = subprocess.run([sys.executable, "-c", CHILD_PRELUDE + code], capture_output=True,
+                          text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc.stdout
+
+
+def test_the_module_is_built_and_current():
+    assert aot.load(), (f"no current ahead-of-time module in {aot.DIRECTORY}: "
+                        "python -m pkg_bringup.warm builds it")
+
+
+def test_a_process_steps_the_plant_without_importing_numba():
+    out = child("""
+for _ in range(100):
+    q, qd, z = stepper.euler_step(q, qd, z, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0), 0.001, *args)[:3]
+print(jit.mode(), "numba" in sys.modules)
+""")
+    assert out.split() == ["ahead", "of", "time", "False"], out
+
+
+def test_arguments_an_export_would_misread_go_to_numba_with_the_same_numbers():
+    """numba.pycc's wrapper crashes on a list for a tuple (a segfault, measured) and reads an
+    int64 array as float64 without an error: the guards send such calls to the JIT, which
+    types them as they are."""
+    out = child("""
+drive = (1.0, 2.0, 3.0)
+good = stepper.euler_step(q, qd, z, drive, (0.0, 0.0, 0.0), 0.001, *args)
+assert jit.mode() == "ahead of time"
+sines = ((0.5, 0.2, 0.1), (1.0, 2.0, 3.0), (0.0, 0.1, 0.2))
+times = np.arange(0, 2_000_000_000, 1_000_000, dtype=np.int64)
+table = profiles.sine_table(times, *sines, 0.5, 1.5)
+assert jit.mode() == "ahead of time"
+listed = stepper.euler_step(list(q), qd, z, drive, (0.0, 0.0, 0.0), 0.001, *args)
+print(jit.mode().startswith("jit (numba imported for euler_step(list, (float, float, float)"),
+      "numba" in sys.modules)
+assert listed == good, (listed, good)
+strided = np.repeat(times, 2)[::2]
+assert not strided.flags.c_contiguous
+assert np.array_equal(profiles.sine_table(strided, *sines, 0.5, 1.5), table)
+as_float = profiles.sine_table(times.astype(np.float64), *sines, 0.5, 1.5)
+assert np.array_equal(as_float, table)
+print("same numbers")
+""")
+    assert out.split() == ["True", "True", "same", "numbers"], out
+
+
+@pytest.mark.parametrize("argument, fits", [
+    ((1.0, 2.0, 3.0), True), ((1.0, 2.0), False), ([1.0, 2.0, 3.0], False),
+    (((1.0, 2.0, 3.0), 2.0, 3.0), True)])
+def test_a_guard_admits_tuples_of_the_signatures_length_only(argument, fits):
+    assert aot.guard([["t", ["f", "f", "f"]]], strict=False)(argument) is fits
+
+
+def test_a_guard_admits_contiguous_arrays_of_the_signatures_dtype_and_rank_only():
+    fits = aot.guard([["a", "int64", 1]], strict=False)
+    assert fits(np.arange(4))
+    assert not fits(np.arange(4.0))
+    assert not fits(np.arange(4).reshape(2, 2))
+    assert not fits(np.arange(8)[::2])
+    assert not fits([0, 1, 2])
+
+
+def test_a_strict_guard_also_tells_scalars_apart():
+    """Where a kernel has several signatures, the scalars choose among them."""
+    as_float, as_int = (aot.guard([s], strict=True) for s in ("f", "i"))
+    assert as_float(1.0) and as_float(np.float64(1.0)) and not as_float(1)
+    assert as_int(1) and as_int(np.int64(1)) and not as_int(1.0) and not as_int(True)
+
+
+def test_a_changed_kernel_source_leaves_the_module_unused(monkeypatch, tmp_path):
+    assert aot.load()
+    real = aot._file_of
+
+    def edited(module):
+        path = real(module)
+        if module != "pkg_plant.friction":
+            return path
+        copy = tmp_path / path.name
+        copy.write_bytes(path.read_bytes().replace(b"sigma", b"sigma ", 1))
+        return copy
+
+    monkeypatch.setattr(aot, "_file_of", edited)
+    assert aot.load() == {}
+
+
+def test_lab_no_aot_leaves_it_unused(monkeypatch):
+    monkeypatch.setenv(aot.DISABLE, "1")
+    assert aot.load() == {}
