@@ -124,6 +124,11 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
     # (each answer to an old state is too old to use and would prolong the outage).
     status = json.loads((out / "logs" / "controller.status.json").read_text())
     assert status["passed_over"] >= 50, status
+    # The held drive's x (observe_applied) is built ahead of time too: a kernel that is not
+    # imported numba mid-run, and the 0.65 s it took failed the run.
+    for node in ("plant", "controller"):
+        text = (out / "logs" / f"{node}.log").read_text()
+        assert f"{node}: the numeric core ran ahead of time" in text, text[-1500:]
     assert "Traceback" not in err and no_process_left(out)
 
 
