@@ -275,6 +275,34 @@ def _batches(tasks: list, workers: int) -> list:
     return [tasks[i:i + size] for i in range(0, len(tasks), size)]
 
 
+IN_FLIGHT = 4  # batches per worker submitted ahead: the rest wait, unresolved, in the client
+
+
+def _submitted(client, spec: Spec, batches: list, workers: int):
+    """The finished batches' rows, with at most IN_FLIGHT batches per worker submitted at a
+    time. Each batch's points are resolved to the nodes' values only when it is submitted,
+    and its future is released once its rows are read: with every batch submitted at once,
+    the client held every point's values and every task until the end (a 10,082-point map
+    grew by 100 MiB)."""
+    from distributed import as_completed
+
+    pending = iter(batches)
+
+    def submit(batch):
+        resolved = [(law, point, point_values(spec, law, point)) for law, point in batch]
+        return client.submit(run_batch, spec.as_dict(), resolved, pure=False)
+
+    first = [submit(b) for _, b in zip(range(IN_FLIGHT * max(1, workers)), pending)]
+    running = as_completed(first)
+    for future in running:
+        rows = future.result()
+        future.release()
+        following = next(pending, None)
+        if following is not None:
+            running.add(submit(following))
+        yield rows
+
+
 def load_done(out: Path, spec: Spec) -> dict:
     spec_file = out / "sweep.json"
     if spec_file.exists():
@@ -329,16 +357,18 @@ def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int 
               log=print) -> list[dict]:
     import os
 
-    from distributed import as_completed
-
     points = grid(spec.axes)
-    for law in spec.laws:  # every argument checked before any worker starts
-        point_values(spec, law, points[0])
+    # Every value of every axis checked before any worker starts (each with the other axes'
+    # first values), and the last point; the points themselves are resolved as they are
+    # submitted (3.3 ms each: 33 s of a 10,000-point map, all in the client before).
+    for law in spec.laws:
+        for axis in spec.axes:
+            for value in axis.values:
+                point_values(spec, law, {**points[0], axis.name: value})
         point_values(spec, law, points[-1])
     done = load_done(out, spec)
     # Each task carries its nodes' values, resolved here: a worker needs only the packages.
-    tasks = [(law, p, point_values(spec, law, p)) for law in spec.laws for p in points
-             if _key(law, p) not in done]
+    tasks = [(law, p) for law in spec.laws for p in points if _key(law, p) not in done]
     total = len(spec.laws) * len(points)
     log(f"sweep: {total} points ({len(done)} kept from {out}), {spec.duration} s each")
     if tasks:
@@ -348,11 +378,8 @@ def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int 
             check_workers(client)
             started, finished = time.monotonic(), len(done)
             nworkers = max(1, len(client.scheduler_info()["workers"]))
-            futures = [client.submit(run_batch, spec.as_dict(), batch, pure=False)
-                       for batch in _batches(tasks, nworkers)]
             with open(out / "points.jsonl", "a") as sink:
-                for future in as_completed(futures):
-                    rows = future.result()
+                for rows in _submitted(client, spec, _batches(tasks, nworkers), nworkers):
                     for row in rows:
                         sink.write(json.dumps(row) + "\n")
                         done[_key(row["law"], {a.name: row[a.name] for a in spec.axes})] = row

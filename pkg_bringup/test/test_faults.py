@@ -135,7 +135,10 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
 # The stranger tests are about strangers, not outages: on a loaded machine the controller can
 # lag past the default outage_limit of 0.5 s (CI, 2026-12-17: both runs failed at 1.1 s of
 # "/joint_commands ... arrived too old", before the stranger was even found), so they give it 3 s.
-OUTAGES_ASIDE = ("--param", "plant:outage_limit:=3.0")
+# Nor about what a lag does to the pendulum: in a later CI run the controller fell silent for
+# 0.35 s as the stranger joined, the held drive took pendulum_1 1 rad off its path at 1.4 s, and
+# the controller's max_error ended the run before the recorder could name the second publisher.
+OUTAGES_ASIDE = ("--param", "plant:outage_limit:=3.0", "--param", "controller:max_error:=0.0")
 
 
 def test_a_strangers_commands_never_drive_the_plant(tmp_path):

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 from pkg_common.jit import compiled
-from pkg_plant.stepper import euler_step
+from pkg_plant.stepper import clip_kernel, euler_step
 
 from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
 from .rfpt import Rfpt, rfpt_terms
@@ -77,16 +77,6 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
 
 
 @compiled
-def _saturate(drive, limit):
-    """pkg_plant.stepper.saturate: ±limit per axle, and whether it clipped."""
-    a, b, c = drive
-    if -limit <= a <= limit and -limit <= b <= limit and -limit <= c <= limit:
-        return (a, b, c), False
-    return (min(limit, max(-limit, a)), min(limit, max(-limit, b)),
-            min(limit, max(-limit, c))), True
-
-
-@compiled
 def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_limit, rows):
     """PlantRun.advance for step n: (next state, the drive applied, how it ended, at_limit);
     records z_n and F_n in ``rows``."""
@@ -98,7 +88,7 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
         slot = n % delay
         drive = (in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2])
         in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2] = command
-    drive, _ = _saturate(drive, limit)
+    drive, _ = clip_kernel(drive[0], drive[1], drive[2], limit)
     a, b, c = drive
     for k in range(3):
         rows[2, n, k] = drive[k]
@@ -139,7 +129,7 @@ def _record(n, state, dist, qn, qdn, rows):
 def _runner_effort(effort, limit):
     """LawRunner: a finite command saturated, else zeros and a restart at the next state."""
     if math.isfinite(effort[0]) and math.isfinite(effort[1]) and math.isfinite(effort[2]):
-        return _saturate(effort, limit)[0], False
+        return clip_kernel(effort[0], effort[1], effort[2], limit)[0], False
     return (0.0, 0.0, 0.0), True
 
 

@@ -46,6 +46,7 @@ class LawRunner:
         self._observe = self._observer(law)
         self._pending = None  # (law, effort_limit, nominal_dt, observe, blend): the next state
         self._blend = None  # (old law, its observer, start [ns], length [ns]) while blending
+        saturate((0.0, 0.0, 0.0), 1.0)  # compiled (or loaded from the cache) now
         self._last_qd = None
         self._needs_reset = True
         self.last: Answer | None = None

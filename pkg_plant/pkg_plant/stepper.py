@@ -80,6 +80,7 @@ class PlantStepper:
                             bool(self.config.friction_enabled), *axles)
         # compiled (or loaded from the cache) now, not at the first step of a realtime loop
         euler_step(ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, *self.kernel_args)
+        clip_kernel(0.0, 0.0, 0.0, 1.0)
 
     def friction_at(self, state: PlantState):
         """(F_n, ż_n) per axle at the state; zeros when friction is disabled."""
@@ -99,8 +100,14 @@ class PlantStepper:
 
 
 def saturate(drive, limit: float) -> tuple[tuple[float, float, float], bool]:
-    """The drive clipped to ±limit per axle, and whether it had to be clipped."""
-    a, b, c = float(drive[0]), float(drive[1]), float(drive[2])
+    """The drive clipped to ±limit per axle, and whether it had to be clipped: the plant's and
+    the law runner's saturation (:func:`clip_kernel`)."""
+    return clip_kernel(float(drive[0]), float(drive[1]), float(drive[2]), float(limit))
+
+
+@compiled
+def clip_kernel(a: float, b: float, c: float, limit: float):
+    """(a, b, c) clipped to ±limit, and whether it had to be clipped."""
     if -limit <= a <= limit and -limit <= b <= limit and -limit <= c <= limit:
         return (a, b, c), False  # the usual case, without building a second tuple
     return (min(limit, max(-limit, a)), min(limit, max(-limit, b)),
