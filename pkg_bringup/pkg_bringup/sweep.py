@@ -189,7 +189,8 @@ def metrics_row(result, spec: Spec, start: float) -> dict:
     if len(too_far):
         diverged_at = float(result.t[too_far[0]]) if diverged_at is None else \
             min(diverged_at, float(result.t[too_far[0]]))
-    tracking = metrics.tracking(result.t[window], error[window])  # the report's own figures
+    # the report's own figures, but its integrals
+    tracking = metrics.tracking(result.t[window], error[window], integrals=False)
     effort = metrics.effort(result.effort[window])
     for k in range(3):
         row[f"rms_{k + 1}"] = float(tracking["rms"][k])
