@@ -135,9 +135,12 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
 # The stranger tests are about strangers, not outages: on a loaded machine the controller can
 # lag past the default outage_limit of 0.5 s (CI, 2026-12-17: both runs failed at 1.1 s of
 # "/joint_commands ... arrived too old", before the stranger was even found), so they give it 3 s.
-# Nor about what a lag does to the pendulum: in a later CI run the controller fell silent for
-# 0.35 s as the stranger joined, the held drive took pendulum_1 1 rad off its path at 1.4 s, and
-# the controller's max_error ended the run before the recorder could name the second publisher.
+# Nor about what a held drive does to the pendulum: a lag, or a stranger whose numbers caught up
+# with the controller's (the plant then refuses every command until it leaves), holds the drive,
+# and in CI (2026-12-17) that took pendulum_1 1 rad off its path, so that the controller's
+# max_error ended the run before the recorder named the second publisher. With max_error aside,
+# the next CI run found the stranger's 777 N·m applied for 124 steps: pkg_common.sources now
+# treats such an input as compromised.
 OUTAGES_ASIDE = ("--param", "plant:outage_limit:=3.0", "--param", "controller:max_error:=0.0")
 
 

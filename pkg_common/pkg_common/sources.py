@@ -7,9 +7,14 @@ input's own publisher is the one whose numbers the node has been following; a me
 does not continue that chain while more than one publisher is matched is a stranger's, and
 is refused. Alone on the topic, the chain may skip (messages lost are another check's
 business). Once no publisher is left (a node restarted by hand), the next one starts a new
-chain. A stranger's writer starts at 1, far behind the chain, so it cannot continue it unless
-it has sent as many messages as the input's own publisher; if it ever does, the two numbers
-collide and the node reports the clash. The graph (names and GIDs) is polled to name
+chain. A stranger's writer starts at 1, far behind the chain, but it can catch up: the
+controller answers only the newest state when it falls behind, a stranger that answers every
+state does not (CI, 2026-12-17: a stranger's 777 N·m drove the plant for 124 steps once its
+numbers had reached the chain's). So the strangers' own chains are followed too, from the
+messages refused: when one reaches the input's chain, or a number comes twice, the two can no
+longer be told apart, the input is **compromised**, and every message on it is refused until
+only the input's own publisher (by GID) is left.
+The graph (names and GIDs) is polled to name
 strangers in the log. Only :class:`SequenceChain` is pure; :class:`SingleSource` wires it to
 an rclpy subscription. With ``newest_only``, a message's callback first takes every message
 queued behind it (each through the chain, so the sequence stays whole) and passes on only the
@@ -29,34 +34,51 @@ NAME_WAIT_S = 1.0  # [s] how long a stranger's log line waits for its node's nam
 class SequenceChain:
     """The publication sequence numbers accepted on one input. No rclpy."""
 
-    __slots__ = ("last", "refused", "clashes")
+    __slots__ = ("last", "refused", "clashes", "heads", "compromised")
+    HEADS = 16  # strangers' chains followed at once
 
     def __init__(self):
         self.last: int | None = None  # the number of the last message accepted
         self.refused = 0
-        self.clashes = 0  # a number seen twice: a stranger caught up with the chain
+        self.clashes = 0  # a number seen twice, or a stranger's chain at ours
+        self.heads: set[int] = set()  # the last number of each stranger's chain seen
+        self.compromised = False  # a stranger caught up: nothing is accepted
 
     def accept(self, number: int, alone: bool) -> bool:
         """Whether the message numbered ``number`` is the input's own; ``alone``: only one
         publisher is matched on the topic."""
         last = self.last
+        if self.compromised:
+            self.refused += 1
+            return False
         if last is None:
             if not alone:  # two writers before any message: no chain to tell them apart
                 self.refused += 1
                 return False
-        elif number == last:
-            self.clashes += 1
+        elif number == last or (not alone and (number in self.heads or (
+                number == last + 1 and last in self.heads))):
+            self.clashes += 1  # a number twice, or a stranger's chain at ours: from now on
+            # the next number of either writer is the same
+            self.compromised = True
             self.refused += 1
             return False
         elif not (number == last + 1 or (alone and number > last)):
             self.refused += 1
+            self.heads.discard(number - 1)  # the stranger's chain moves on
+            self.heads.add(number)
+            if len(self.heads) > self.HEADS:
+                self.heads.discard(min(self.heads))
             return False
+        if alone:
+            self.heads.clear()
         self.last = number
         return True
 
     def restart(self) -> None:
-        """No publisher is left: the next one is followed from its first message."""
+        """Only a new publisher is left (or none): it is followed from its next message."""
         self.last = None
+        self.heads.clear()
+        self.compromised = False
 
 
 def gid_text(gid) -> str:
@@ -76,6 +98,8 @@ class SingleSource:
         self._known: set[str] = set()
         self._first_seen: dict[str, float] = {}  # a stranger's GID -> when it was seen
         self._own: str | None = None  # the GID of the input's own publisher, once seen alone
+        self._said_compromised = False
+        self._recovered = False
         self.sub = node.create_subscription(msg_type, topic, self._on_message, qos, raw=True)
         # Ask for the message info: rclpy 7.1.6's EventsExecutor then passes (data, info) as
         # ONE tuple, while the Python executors pass two arguments; _on_message takes either.
@@ -93,10 +117,16 @@ class SingleSource:
 
     def _accept(self, number: int) -> bool:
         chain = self.chain
-        if chain.last is not None and number == chain.last + 1:  # the usual case, at once:
-            chain.last = number  # asking the graph every message cost the lockstep graph
-            return True  # 3-17 % (4 interleaved pairs of 10 s runs)
+        if chain.last is not None and number == chain.last + 1 and not chain.heads \
+                and not chain.compromised:  # the usual case, at once: asking the graph
+            chain.last = number  # every message cost the lockstep graph 3-17 % (4
+            return True  # interleaved pairs of 10 s runs)
         alone = self.sub.get_publisher_count() <= 1
+        if chain.compromised and alone and self._own is not None:
+            infos = self.node.get_publishers_info_by_topic(self.topic)
+            if len(infos) == 1 and gid_text(infos[0].endpoint_gid) == self._own:
+                chain.restart()  # the stranger left: our own publisher again
+                self._recovered = True
         if not chain.accept(number, alone):
             return False
         if self._own is None and alone:  # once: who the input's own publisher is
@@ -121,15 +151,25 @@ class SingleSource:
     def poll(self) -> list[str]:
         """The graph's publishers on the topic: a line for each stranger not named before.
         The graph itself is asked only while there is more than one (a cheap count first)."""
+        lines = []
+        if self.chain.compromised and not self._said_compromised:
+            self._said_compromised = True
+            lines.append(f"a second publisher's messages on {self.topic} caught up with the "
+                         "input's own (their publication sequence numbers collide): they can "
+                         "no longer be told apart, and every message on it is refused until "
+                         "only the input's own publisher is left")
+        if self._recovered:
+            self._recovered, self._said_compromised = False, False
+            lines.append(f"{self.topic}: only the input's own publisher is left; its messages "
+                         "are accepted again")
         count = self.sub.get_publisher_count()
         if count <= 1:
             if count == 0:
                 self.chain.restart()
                 self._own = None
-            return []
+            return lines
         infos = self.node.get_publishers_info_by_topic(self.topic)
         gids = {gid_text(i.endpoint_gid): i for i in infos}
-        lines = []
         now = time.monotonic()
         for gid, info in gids.items():
             if gid == self._own or gid in self._known or len(gids) == 1:

@@ -17,11 +17,37 @@ def test_beside_a_stranger_only_the_next_number_is_accepted():
     assert taken == [501, 502, 503] and chain.refused == 4
 
 
-def test_a_stranger_that_catches_up_is_a_clash_and_two_writers_before_any_message_are_refused():
+def test_a_stranger_that_catches_up_compromises_the_input_until_it_leaves():
+    """CI, 2026-12-17: a stranger answering every state caught up with a controller that
+    answered only the newest; after the clash, whichever came first of the two numbers was
+    taken, and the stranger's 777 N·m drove the plant for 124 steps."""
     chain = SequenceChain()
-    chain.accept(10, alone=True)
-    assert chain.accept(11, alone=False)  # the stranger's 11 came first: it is taken...
-    assert not chain.accept(11, alone=False) and chain.clashes == 1  # ...and ours collides
+    assert chain.accept(100, alone=True)
+    ours, theirs = iter(range(101, 200)), iter(range(97, 200))
+    taken = []
+    # two of theirs for each of ours: 97 98 [101] 99 100 [102] 101 102: the clash
+    for _ in range(6):
+        for number in (next(theirs), next(theirs), next(ours)):
+            if chain.accept(number, alone=False):
+                taken.append(number)
+    assert taken == [101, 102] and chain.compromised and chain.clashes == 1
+    # nothing is told apart any more: neither the next of ours nor of theirs
+    assert not chain.accept(chain.last + 1, alone=False)
+    chain.restart()  # only our publisher is left (SingleSource checks its GID)
+    assert chain.accept(150, alone=True) and chain.accept(151, alone=False)
+
+
+def test_a_stranger_ahead_of_the_chain_is_caught_when_ours_reaches_it():
+    chain = SequenceChain()
+    assert chain.accept(10, alone=True)
+    assert not chain.accept(11 + 5, alone=False)  # a stranger that began long before
+    taken = [n for n in (11, 12, 13, 14, 15) if chain.accept(n, alone=False)]
+    assert taken == [11, 12, 13, 14, 15]
+    # ours is at 15, the stranger's last was 16: its 17 and our 16 cannot be told apart
+    assert not chain.accept(16, alone=False) and chain.compromised
+
+
+def test_two_writers_before_any_message_are_refused():
     empty = SequenceChain()
     assert not empty.accept(1, alone=False) and empty.last is None
     empty.restart()
