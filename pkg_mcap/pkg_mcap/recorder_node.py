@@ -206,7 +206,10 @@ class RecorderNode(Node):
         dropped them before they reached us): the bag lacks them. Said at once for each
         topic, totalled at shutdown, and the recorder then exits with EXIT_FAILURE."""
         first = topic not in self.lost
-        self.lost[topic] = self.lost.get(topic, 0) + info.total_count_change
+        # The running total, not the sum of the changes: Fast DDS's events came with a change
+        # of 0 and the right total (2,478 lost, reported as 0), or a first event's 5 left out
+        # of the later changes (measured; 3 of 9 runs of the lost-messages test).
+        self.lost[topic] = max(self.lost.get(topic, 0), info.total_count)
         self.exit_code = EXIT_FAILURE
         if first:
             self.get_logger().error(f"recorder: messages on {topic} lost before they reached "
