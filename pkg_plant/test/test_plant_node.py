@@ -47,6 +47,10 @@ def test_realtime_steps_every_period_with_the_command_held(ros_context):
         wait_until(lambda: len(responder.states) >= 500, 10, "every state")
     assert node.done.result() == 0
     stamps = [stamp_to_ns(m.header.stamp) for m in responder.states]
+    # State 0 is re-sent until its first answer arrives (resend_period): on a loaded machine
+    # (CI, 2026-12-17, the suite at 2.4x its usual time) the responder got it twice.
+    while len(stamps) > 1 and stamps[0] == stamps[1] == 0:
+        stamps.pop(0)
     assert stamps == [n * 1_000_000 for n in range(500)]
     assert len(node.periods.periods_ns) == 500  # one wall-clock period per step
     # zero-order hold: the effort published with state n+1 is the command held at that step
