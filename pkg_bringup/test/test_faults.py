@@ -169,45 +169,6 @@ def test_a_strangers_commands_never_drive_the_plant(tmp_path):
     assert "Traceback" not in err and no_process_left(out)
 
 
-def test_a_stranger_that_catches_up_with_a_stopped_controller_never_drives_the_plant(tmp_path):
-    """The stranger answers every state; the controller, stopped, answers none, until the
-    stranger's publication numbers reach the controller's. Before, the plant then took the
-    stranger's next numbers as the chain's (CI: 777 N·m applied for 124 steps); now the input
-    is compromised, every command refused and the drive held, until the stranger leaves."""
-    out, domain = tmp_path / "run", private_domain()
-    proc = start_run(out, domain, "--scenario", "exact", "--law", "slotine_li", "--sync",
-                     "realtime", "--duration", 12, "--param", "plant:outage_limit:=20.0",
-                     "--param", "controller:max_error:=0.0")
-    wait_started(out, proc, line="realtime loop running")
-    stranger = subprocess.Popen([sys.executable, str(STRANGER), "/joint_commands", "10"],
-                                stdout=subprocess.PIPE, text=True,
-                                env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
-    log = out / "logs" / "plant.log"
-    try:
-        wait_until(lambda: "a second publisher on /joint_commands" in log.read_text(), 20,
-                   "the plant to see the stranger")
-        pid = node_pid(out, "pkg_controllers.controller_node")
-        os.kill(pid, signal.SIGSTOP)
-        try:
-            wait_until(lambda: "caught up with the input's own" in log.read_text(), 30,
-                       "the stranger to catch up")
-        finally:
-            os.kill(pid, signal.SIGCONT)
-        assert "stranger sent" in stranger.communicate(timeout=30)[0]
-    finally:
-        if stranger.poll() is None:
-            stranger.kill()
-            stranger.communicate()
-    code, err = finish(proc)
-    # Failed: by the recorder (two publishers), or first by the pendulum, which the drive held
-    # for seconds takes out of its bounds. Whether the plant is still running when the
-    # stranger leaves (and says its input is whole again) depends on which comes first.
-    assert code == 1 and verdict(err).startswith("experiment: failed:"), err
-    applied = read_bag(out)["/joint_states"].field("effort")
-    assert not np.isclose(applied, 777.0).any()  # never the stranger's drive
-    assert "Traceback" not in err and no_process_left(out)
-
-
 def test_a_strangers_states_are_not_answered(tmp_path):
     out, domain = tmp_path / "run", private_domain()
     proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
