@@ -14,6 +14,19 @@ from pathlib import Path
 # Late periods above this share make a realtime run ``degraded``. Measured on this two-core
 # machine, idle: 0.12-0.46 % late in runs with no fault (docs/faults.md).
 LATE_DEGRADED_PCT = 1.0
+# Late periods above this share: the plant itself did not keep its 1 kHz, so the machine was
+# short of CPU. Watched by Foxglove a run is 2-5 % late (docs/live_view.md); a CI run on a
+# machine at half its speed was 93 % late and diverged on held commands (2026-12-17).
+MACHINE_BEHIND_PCT = 10.0
+
+
+def machine_behind(quality: dict) -> str | None:
+    """Why a realtime run says more about the machine than the law, or None."""
+    if not quality or quality.get("late_pct", 0.0) <= MACHINE_BEHIND_PCT:
+        return None
+    return (f"the plant itself was late in {quality['late_pct']:.2f} % of its periods (over "
+            f"{MACHINE_BEHIND_PCT} %): this machine did not keep real time, so the outcome may "
+            "be the machine's, not the law's (rerun it, or use --sync lockstep)")
 
 
 @dataclass
@@ -70,13 +83,16 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
     if code != 0:
         reason = plant.get("failure") or controller.get("failure") or \
             (_last_error(logs, failed) if failed else "")
-        return Verdict("failed", [reason] if reason else [], quality)
+        behind = machine_behind(quality)
+        return Verdict("failed", [r for r in (reason, behind) if r], quality)
     reasons = []
     for topic, watch in quality.get("inputs", {}).items():
         if watch["outages"]:
             reasons.append(f"{watch['outages']} outage(s) of {topic}, the longest "
                            f"{watch['longest_outage_s']:.3f} s")
-    if quality and quality["late_pct"] > LATE_DEGRADED_PCT:
+    if machine_behind(quality):
+        reasons.append(machine_behind(quality))
+    elif quality and quality["late_pct"] > LATE_DEGRADED_PCT:
         reasons.append(f"{quality['late_pct']:.2f} % of periods late (over "
                        f"{LATE_DEGRADED_PCT} %)")
     refused = plant.get("counts", {}).get("refused", 0) + controller.get("refused", 0)

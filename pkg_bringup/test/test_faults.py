@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from pkg_bringup.verdict import MACHINE_BEHIND_PCT
 from pkg_common.domains import DomainLock, participants, private_domain
 from pkg_mcap.reader import read_bag
 from rostest_util import start_module, wait_until
@@ -70,66 +71,109 @@ def node_pid(out: Path, module: str) -> int:
     raise AssertionError(f"no {module} of {out} running")
 
 
-def test_a_realtime_run_with_a_disturbance_starts_and_finishes(tmp_path):
-    out = tmp_path / "run"
-    code, err = finish(start_run(out, private_domain(), "--scenario", "disturbance", "--law",
-                                 "slotine_li", "--sync", "realtime", "--duration", 2))
-    assert code == 0, err
-    assert "Traceback" not in err and "inf" + "x" not in err
-    assert verdict(err).split()[1].rstrip(":") in ("ok", "degraded")
-    assert "answered in their period" in err and "## Run verdict" in \
-        (out / "analysis" / "report.md").read_text()
-    bag = read_bag(out)
-    # every state once (state 0 is re-sent until the command path has matched)
-    assert len(set(bag["/joint_states"].stamp)) == 2000 and len(bag["/disturbance"]) > 1900
-    assert no_process_left(out)
-
-
-def stopped_controller_run(tmp_path, seconds: float) -> tuple[int, str, Path]:
-    out = tmp_path / "run"
-    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
-                     "--sync", "realtime", "--duration", 4)
-    wait_started(out, proc, line="realtime loop running")  # silence counts from here
-    pid = node_pid(out, "pkg_controllers.controller_node")
-    os.kill(pid, signal.SIGSTOP)
+def plant_late_pct(out: Path) -> float | None:
     try:
-        proc.wait(timeout=seconds)
-    except subprocess.TimeoutExpired:
-        pass
-    finally:
-        os.kill(pid, signal.SIGCONT)
-    code, err = finish(proc)
-    return code, err, out
+        return json.loads((out / "logs" / "plant.status.json").read_text())["realtime"][
+            "late_pct"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # no realtime figures: nothing to say about the machine
+
+
+def kept_real_time(attempt, check, tmp_path: Path, attempts: int = 3) -> None:
+    """``check(*attempt(out))``; an attempt whose check failed while its plant did not keep
+    real time (late in over MACHINE_BEHIND_PCT of its periods) is set aside and the run tried
+    again, up to ``attempts`` in all. Such a run measures the machine, not the lab: in CI
+    (2026-12-17), on a machine at half its speed, a plant late in 93 % of its periods ran
+    0.89x real time and the loop diverged on held commands. Every attempt is checked by the
+    same assertions; a failure with the plant on time fails at once."""
+    set_aside = []
+    for number in range(1, attempts + 1):
+        out = tmp_path / f"run{number}"
+        try:
+            check(*attempt(out))
+            return
+        except AssertionError as failure:
+            late = plant_late_pct(out)
+            if late is None or late <= MACHINE_BEHIND_PCT:
+                raise
+            set_aside.append(f"attempt {number}, plant late in {late} % of its periods: "
+                             + str(failure).splitlines()[0][:300])
+            print(set_aside[-1], file=sys.stderr)
+    raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
+                         + "\n".join(set_aside))
+
+
+def test_a_realtime_run_with_a_disturbance_starts_and_finishes(tmp_path):
+    def attempt(out):
+        return out, *finish(start_run(out, private_domain(), "--scenario", "disturbance",
+                                      "--law", "slotine_li", "--sync", "realtime",
+                                      "--duration", 2))
+
+    def check(out, code, err):
+        assert code == 0, err
+        assert "Traceback" not in err and "inf" + "x" not in err
+        assert verdict(err).split()[1].rstrip(":") in ("ok", "degraded")
+        assert "answered in their period" in err and "## Run verdict" in \
+            (out / "analysis" / "report.md").read_text()
+        bag = read_bag(out)
+        # every state once (state 0 is re-sent until the command path has matched)
+        assert len(set(bag["/joint_states"].stamp)) == 2000 and len(bag["/disturbance"]) > 1900
+        assert no_process_left(out)
+
+    kept_real_time(attempt, check, tmp_path)
+
+
+def stop_the_controller(seconds: float):
+    """An attempt: a realtime run whose controller is SIGSTOPped for ``seconds``."""
+    def attempt(out: Path) -> tuple[Path, int, str]:
+        proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
+                         "--sync", "realtime", "--duration", 4)
+        wait_started(out, proc, line="realtime loop running")  # silence counts from here
+        pid = node_pid(out, "pkg_controllers.controller_node")
+        os.kill(pid, signal.SIGSTOP)
+        try:
+            proc.wait(timeout=seconds)
+        except subprocess.TimeoutExpired:
+            pass
+        finally:
+            os.kill(pid, signal.SIGCONT)
+        return out, *finish(proc)
+    return attempt
 
 
 def test_a_controller_stopped_for_2_s_fails_the_realtime_run_with_the_outage_named(tmp_path):
-    code, err, out = stopped_controller_run(tmp_path, 2.0)
-    assert code == 1, err
-    line = verdict(err)
-    assert line.startswith("experiment: failed: /joint_commands silent for") and \
-        "longer than outage_limit=0.5 s" in line, line
-    assert "outage: /joint_commands silent for more than command_timeout=0.05 s" in \
-        (out / "logs" / "plant.log").read_text()
-    assert "Traceback" not in err and no_process_left(out)
+    def check(out, code, err):
+        assert code == 1, err
+        line = verdict(err)
+        assert line.startswith("experiment: failed: /joint_commands silent for") and \
+            "longer than outage_limit=0.5 s" in line, line
+        assert "outage: /joint_commands silent for more than command_timeout=0.05 s" in \
+            (out / "logs" / "plant.log").read_text()
+        assert "Traceback" not in err and no_process_left(out)
+
+    kept_real_time(stop_the_controller(2.0), check, tmp_path)
 
 
 def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
-    code, err, out = stopped_controller_run(tmp_path, 0.1)
-    assert code == 0, err
-    line = verdict(err)
-    assert line.startswith("experiment: degraded:") and "outage(s) of /joint_commands" in line
-    log = (out / "logs" / "plant.log").read_text()
-    assert "outage: /joint_commands silent" in log and "outage over: /joint_commands" in log
-    # Resumed, the controller answers the newest state, not each of the ~100 queued in turn
-    # (each answer to an old state is too old to use and would prolong the outage).
-    status = json.loads((out / "logs" / "controller.status.json").read_text())
-    assert status["passed_over"] >= 50, status
-    # The held drive's x (observe_applied) is built ahead of time too: a kernel that is not
-    # imported numba mid-run, and the 0.65 s it took failed the run.
-    for node in ("plant", "controller"):
-        text = (out / "logs" / f"{node}.log").read_text()
-        assert f"{node}: the numeric core ran ahead of time" in text, text[-1500:]
-    assert "Traceback" not in err and no_process_left(out)
+    def check(out, code, err):
+        assert code == 0, err
+        line = verdict(err)
+        assert line.startswith("experiment: degraded:") and \
+            "outage(s) of /joint_commands" in line
+        log = (out / "logs" / "plant.log").read_text()
+        assert "outage: /joint_commands silent" in log and "outage over: /joint_commands" in log
+        # Resumed, the controller answers the newest state, not each of the ~100 queued in
+        # turn (each answer to an old state is too old to use and would prolong the outage).
+        status = json.loads((out / "logs" / "controller.status.json").read_text())
+        assert status["passed_over"] >= 50, status
+        # The held drive's x (observe_applied) is built ahead of time too: a kernel that is
+        # not imported numba mid-run, and the 0.65 s it took failed the run.
+        for node in ("plant", "controller"):
+            text = (out / "logs" / f"{node}.log").read_text()
+            assert f"{node}: the numeric core ran ahead of time" in text, text[-1500:]
+        assert "Traceback" not in err and no_process_left(out)
+
+    kept_real_time(stop_the_controller(0.1), check, tmp_path)
 
 
 # The stranger tests are about strangers, not outages: on a loaded machine the controller can
@@ -144,49 +188,55 @@ def test_a_controller_stopped_for_0_1_s_passes_with_the_outage_logged(tmp_path):
 OUTAGES_ASIDE = ("--param", "plant:outage_limit:=3.0", "--param", "controller:max_error:=0.0")
 
 
+def with_a_stranger(topic: str):
+    """An attempt: a realtime run with stranger.py publishing on ``topic`` for 2 s;
+    (out, the stranger's CompletedProcess, exit code, stderr)."""
+    def attempt(out: Path):
+        domain = private_domain()
+        proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
+                         "realtime", "--duration", 4, *OUTAGES_ASIDE)
+        wait_started(out, proc)
+        stranger = subprocess.run([sys.executable, str(STRANGER), topic, "2"],
+                                  capture_output=True, text=True, timeout=30,
+                                  env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
+        return out, stranger, *finish(proc)
+    return attempt
+
+
 def test_a_strangers_commands_never_drive_the_plant(tmp_path):
     """A second publisher answers every state with 777 N·m: refused and named by the plant;
     the recorder, which heard both, fails the run (the bag mixes them)."""
-    out, domain = tmp_path / "run", private_domain()
-    proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
-                     "realtime", "--duration", 4, *OUTAGES_ASIDE)
-    wait_started(out, proc)
-    stranger = subprocess.run([sys.executable, str(STRANGER), "/joint_commands", "2"],
-                              capture_output=True, text=True, timeout=30,
-                              env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
-    assert "stranger sent" in stranger.stdout, stranger.stderr
-    sent = int(stranger.stdout.split()[-1])
-    code, err = finish(proc)
-    assert code == 1 and sent > 500, (sent, err)
-    assert "a second publisher on /joint_commands: node '/stranger'" in \
-        (out / "logs" / "plant.log").read_text()
-    assert "/joint_commands has 2 publishers" in verdict(err)
-    bag = read_bag(out)
-    applied = bag["/joint_states"].field("effort")
-    commands = bag["/joint_commands"].field("effort")
-    assert np.isclose(commands, 777.0).all(axis=1).sum() > 0  # the bag heard the stranger
-    assert not np.isclose(applied, 777.0).any()  # and the plant never applied it
-    assert "Traceback" not in err and no_process_left(out)
+    def check(out, stranger, code, err):
+        assert "stranger sent" in stranger.stdout, stranger.stderr
+        sent = int(stranger.stdout.split()[-1])
+        assert code == 1 and sent > 500, (sent, err)
+        assert "a second publisher on /joint_commands: node '/stranger'" in \
+            (out / "logs" / "plant.log").read_text()
+        assert "/joint_commands has 2 publishers" in verdict(err)
+        bag = read_bag(out)
+        applied = bag["/joint_states"].field("effort")
+        commands = bag["/joint_commands"].field("effort")
+        assert np.isclose(commands, 777.0).all(axis=1).sum() > 0  # the bag heard the stranger
+        assert not np.isclose(applied, 777.0).any()  # and the plant never applied it
+        assert "Traceback" not in err and no_process_left(out)
+
+    kept_real_time(with_a_stranger("/joint_commands"), check, tmp_path)
 
 
 def test_a_strangers_states_are_not_answered(tmp_path):
-    out, domain = tmp_path / "run", private_domain()
-    proc = start_run(out, domain, "--scenario", "friction", "--law", "fpt_svd", "--sync",
-                     "realtime", "--duration", 4, *OUTAGES_ASIDE)
-    wait_started(out, proc)
-    subprocess.run([sys.executable, str(STRANGER), "/joint_states", "2"], capture_output=True,
-                   timeout=30, env={**os.environ, "ROS_DOMAIN_ID": str(domain)})
-    code, err = finish(proc)
-    assert code == 1, err  # the recorder heard both publishers
-    log = (out / "logs" / "controller.log").read_text()
-    assert "a second publisher on /joint_states: node '/stranger'" in log
-    assert "from strangers 0" not in log and "from strangers" in log
-    # an invented state (stamped 0) answered mid-run would have restarted the law
-    assert "went back in time" not in log
-    bag = read_bag(out)
-    invented = np.isclose(bag["/joint_states"].field("position"), 3.0).all(axis=1)
-    assert invented.sum() > 500, "the bag should hold the stranger's invented states"
-    assert "Traceback" not in err and no_process_left(out)
+    def check(out, _stranger, code, err):
+        assert code == 1, err  # the recorder heard both publishers
+        log = (out / "logs" / "controller.log").read_text()
+        assert "a second publisher on /joint_states: node '/stranger'" in log
+        assert "from strangers 0" not in log and "from strangers" in log
+        # an invented state (stamped 0) answered mid-run would have restarted the law
+        assert "went back in time" not in log
+        bag = read_bag(out)
+        invented = np.isclose(bag["/joint_states"].field("position"), 3.0).all(axis=1)
+        assert invented.sum() > 500, "the bag should hold the stranger's invented states"
+        assert "Traceback" not in err and no_process_left(out)
+
+    kept_real_time(with_a_stranger("/joint_states"), check, tmp_path)
 
 
 def test_a_second_graph_or_another_participant_in_the_domain_is_refused(tmp_path, ros_domain):

@@ -107,6 +107,22 @@ def test_a_lockstep_bag_replays_one_message_per_period_into_a_depth_10_subscribe
                         recorder_params={"sim_clock": True})
     states = read_bag(folder)["/joint_states"]
     assert states.log_time.tolist() == states.stamp.tolist() and len(states) == 5000
+    # A gap of 10 ms or more between two arrivals of a 1 kHz stream is a process that did not
+    # run for the depth's span: then the machine lost the messages (CI on a machine at half its
+    # speed: 15 of 5,000 lost once), and the replay is tried again, up to three times in all.
+    gaps = []
+    for _ in range(3):
+        got, gap = replay_into_a_depth_10_listener(folder)
+        if got == states.stamp.tolist() or gap < 10.0:
+            break
+        gaps.append(gap)
+    assert got == states.stamp.tolist(), \
+        f"received {len(got)} of 5000; longest gap {gap} ms (earlier attempts: {gaps} ms)"
+
+
+def replay_into_a_depth_10_listener(folder) -> tuple[list, float]:
+    """The stamps depth_listener.py received of ``folder``'s replay at rate 1, and the longest
+    gap between two of their arrivals (ms)."""
     listener = subprocess.Popen([sys.executable, str(LISTENER), "5000"],
                                 stdout=subprocess.PIPE, text=True)
     try:
@@ -118,5 +134,6 @@ def test_a_lockstep_bag_replays_one_message_per_period_into_a_depth_10_subscribe
     finally:
         if listener.poll() is None:
             listener.kill()
-    got = [int(line) for line in out.split()]
-    assert got == states.stamp.tolist(), f"received {len(got)} of 5000"
+    *stamps, gap_word, gap = out.split()
+    assert gap_word == "gap", out[-200:]
+    return [int(stamp) for stamp in stamps], float(gap)
