@@ -17,9 +17,13 @@ class TimedPlayer:
         self.bag_start, self.rate, self.loop = first, rate, loop
         self.index, self.started_at = 0, None
         self.published = 0
+        # How well the caller kept pace: the most messages one call returned, and the longest
+        # time between two calls [s] (a subscriber of depth d at 1 kHz loses messages when a
+        # burst exceeds d, as it does after a gap of d ms).
+        self.largest_burst, self.longest_gap, self._called_at = 0, 0.0, None
 
     def start(self, now: float) -> None:
-        self.started_at = now
+        self.started_at = self._called_at = now
 
     @property
     def finished(self) -> bool:
@@ -36,6 +40,9 @@ class TimedPlayer:
             out.append(messages[self.index])
             self.index += 1
         self.published += len(out)
+        self.largest_burst = max(self.largest_burst, len(out))
+        self.longest_gap = max(self.longest_gap, now - self._called_at)
+        self._called_at = now
         if self.index >= len(messages) and self.loop:
             self.index, self.started_at = 0, now
         return out

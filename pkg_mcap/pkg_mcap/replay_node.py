@@ -154,7 +154,10 @@ class ReplayNode(Node):
         if self.player.finished:
             pubs = [p for p in (*self.pubs.values(), self.clock_pub) if p is not None]
             unacknowledged = wait_acknowledged(self, pubs)
-            self.get_logger().info(f"replay: done, {self.player.published} messages published")
+            self.get_logger().info(
+                f"replay: done, {self.player.published} messages published; at most "
+                f"{self.player.largest_burst} at once, the longest gap between two rounds "
+                f"{1e3 * self.player.longest_gap:.1f} ms")
             self.done.set_result(EXIT_FAILURE if unacknowledged else EXIT_OK)
 
     # ---- lockstep regression -------------------------------------------------------------

@@ -108,21 +108,35 @@ def test_a_lockstep_bag_replays_one_message_per_period_into_a_depth_10_subscribe
     states = read_bag(folder)["/joint_states"]
     assert states.log_time.tolist() == states.stamp.tolist() and len(states) == 5000
     # A gap of 10 ms or more between two arrivals of a 1 kHz stream is a process that did not
-    # run for the depth's span: then the machine lost the messages (CI on a machine at half its
-    # speed: 15 of 5,000 lost once), and the replay is tried again, up to three times in all.
-    gaps = []
-    for _ in range(3):
-        got, gap = replay_into_a_depth_10_listener(folder)
+    # run for the depth's span: then the machine lost the messages, and the replay is tried
+    # again, up to five times in all. CI on machines at a half and a third of their speed: 15
+    # of 5,000 lost; then 2 of 5,000 in each of 3 attempts, with gaps of 12-14 ms.
+    attempts = []
+    for _ in range(5):
+        before = machine_jiffies()
+        got, gap, paced = replay_into_a_depth_10_listener(folder)
+        busy, steal = (100 * share for share in machine_shares(before, machine_jiffies()))
+        attempts.append(f"received {len(got)} of 5000, the longest gap {gap} ms; {paced}; "
+                        f"the machine busy {busy:.0f} %, stolen by its host {steal:.1f} %")
         if got == states.stamp.tolist() or gap < 10.0:
             break
-        gaps.append(gap)
-    assert got == states.stamp.tolist(), \
-        f"received {len(got)} of 5000; longest gap {gap} ms (earlier attempts: {gaps} ms)"
+    assert got == states.stamp.tolist(), "\n".join(attempts)
 
 
-def replay_into_a_depth_10_listener(folder) -> tuple[list, float]:
-    """The stamps depth_listener.py received of ``folder``'s replay at rate 1, and the longest
-    gap between two of their arrivals (ms)."""
+def machine_jiffies() -> list[int]:
+    return [int(v) for v in Path("/proc/stat").read_text().split("\n")[0].split()[1:]]
+
+
+def machine_shares(before: list[int], after: list[int]) -> tuple[float, float]:
+    """The share of the machine's CPU time that was busy, and stolen by a hypervisor."""
+    delta = [b - a for a, b in zip(before, after)]
+    total = max(1, sum(delta))
+    return (total - delta[3] - delta[4]) / total, delta[7] / total  # idle, iowait; steal
+
+
+def replay_into_a_depth_10_listener(folder) -> tuple[list, float, str]:
+    """The stamps depth_listener.py received of ``folder``'s replay at rate 1, the longest
+    gap between two of their arrivals (ms) and the replay's own account of its pace."""
     listener = subprocess.Popen([sys.executable, str(LISTENER), "5000"],
                                 stdout=subprocess.PIPE, text=True)
     try:
@@ -136,4 +150,5 @@ def replay_into_a_depth_10_listener(folder) -> tuple[list, float]:
             listener.kill()
     *stamps, gap_word, gap = out.split()
     assert gap_word == "gap", out[-200:]
-    return [int(stamp) for stamp in stamps], float(gap)
+    paced = replay.stderr[replay.stderr.index("replay: done"):].splitlines()[0]
+    return [int(stamp) for stamp in stamps], float(gap), paced
