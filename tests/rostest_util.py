@@ -148,3 +148,32 @@ def record_lockstep_run(context, folder, law="slotine_li", duration=0.3, disturb
             node.shutdown_hook()
         recorder.shutdown_hook()
     return plant, peers
+
+
+def machine_late_pct(periods: int = 1000, period_ns: int = 1_000_000,
+                     tolerance_ns: int = 500_000) -> float:
+    """The share of ``periods`` 1 ms deadlines a lone thread woke more than ``tolerance_ns``
+    after, waiting as the realtime plant does: what this machine can keep on its own now."""
+    stop = threading.Event()
+    start, late = time.perf_counter_ns(), 0
+    for step in range(periods):
+        deadline = start + (step + 1) * period_ns
+        remaining = deadline - time.perf_counter_ns()
+        if remaining > 0:
+            stop.wait(remaining / 1e9)
+        late += time.perf_counter_ns() - deadline > tolerance_ns
+    return 100.0 * late / periods
+
+
+def wait_for_real_time(limit_pct: float = 2.0, max_wait_s: float = 30.0) -> str:
+    """Wait until a lone thread keeps 1 ms deadlines (late in at most ``limit_pct`` of 1 s of
+    them; this machine, idle: 0.3-0.5 % on a good day, 5-20 % on another), at most
+    ``max_wait_s``; what was seen. A realtime graph on a machine that cannot keep them alone
+    measures the machine (CI, 2026-12-17: the host took 25 % of the CPU, and plants were late
+    in 72-99 % of their periods)."""
+    waited_from, seen = time.monotonic(), []
+    while True:
+        seen.append(round(machine_late_pct(), 1))
+        if seen[-1] <= limit_pct or time.monotonic() - waited_from > max_wait_s:
+            return f"a lone 1 ms loop late in {seen} % of its periods, 1 s each"
+        threading.Event().wait(2.0)

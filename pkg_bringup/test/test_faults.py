@@ -14,7 +14,7 @@ import numpy as np
 from pkg_bringup.verdict import MACHINE_BEHIND_PCT
 from pkg_common.domains import DomainLock, participants, private_domain
 from pkg_mcap.reader import read_bag
-from rostest_util import start_module, wait_until
+from rostest_util import start_module, wait_for_real_time, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 STRANGER = Path(__file__).with_name("stranger.py")
@@ -84,11 +84,14 @@ def kept_real_time(attempt, check, tmp_path: Path, attempts: int = 3) -> None:
     real time (late in over MACHINE_BEHIND_PCT of its periods) is set aside and the run tried
     again, up to ``attempts`` in all. Such a run measures the machine, not the lab: in CI
     (2026-12-17), on a machine at half its speed, a plant late in 93 % of its periods ran
-    0.89x real time and the loop diverged on held commands. Every attempt is checked by the
-    same assertions; a failure with the plant on time fails at once."""
+    0.89x real time and the loop diverged on held commands. Before another attempt the test
+    waits for the machine to keep 1 ms deadlines on its own (``wait_for_real_time``). Every
+    attempt is checked by the same assertions; a failure with the plant on time fails at
+    once."""
     set_aside = []
     for number in range(1, attempts + 1):
         out = tmp_path / f"run{number}"
+        machine = wait_for_real_time() if number > 1 else "not probed"
         try:
             check(*attempt(out))
             return
@@ -96,8 +99,8 @@ def kept_real_time(attempt, check, tmp_path: Path, attempts: int = 3) -> None:
             late = plant_late_pct(out)
             if late is None or late <= MACHINE_BEHIND_PCT:
                 raise
-            set_aside.append(f"attempt {number}, plant late in {late} % of its periods: "
-                             + str(failure).splitlines()[0][:300])
+            set_aside.append(f"attempt {number} ({machine} before it), plant late in {late} % "
+                             "of its periods: " + str(failure).splitlines()[0][:300])
             print(set_aside[-1], file=sys.stderr)
     raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
                          + "\n".join(set_aside))
