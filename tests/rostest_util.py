@@ -177,3 +177,31 @@ def wait_for_real_time(limit_pct: float = 2.0, max_wait_s: float = 30.0) -> str:
         if seen[-1] <= limit_pct or time.monotonic() - waited_from > max_wait_s:
             return f"a lone 1 ms loop late in {seen} % of its periods, 1 s each"
         threading.Event().wait(2.0)
+
+
+def set_aside_while_behind(attempt, plant_late_pct, attempts: int = 3) -> None:
+    """``attempt(number)`` runs and checks attempt ``number``. One whose check failed while
+    its plant was late in over MACHINE_BEHIND_PCT of its periods (``plant_late_pct(number)``;
+    None: not known) is set aside, and the next waits for the machine to keep 1 ms deadlines
+    on its own, up to ``attempts`` in all. Such a run measures the machine, not the lab: in CI
+    (2026-12-17) a plant late in 93 % of its periods ran 0.89x real time and the loop diverged
+    on held commands. Every attempt faces the same assertions; a failure with the plant on
+    time fails at once."""
+    from pkg_bringup.verdict import MACHINE_BEHIND_PCT
+
+    set_aside = []
+    for number in range(1, attempts + 1):
+        machine = wait_for_real_time() if number > 1 else "not probed"
+        try:
+            attempt(number)
+            return
+        except AssertionError as failure:
+            late = plant_late_pct(number)
+            if late is None or late <= MACHINE_BEHIND_PCT:
+                raise
+            set_aside.append(f"attempt {number} ({machine} before it), plant late in "
+                             f"{late:.1f} % of its periods: "
+                             + str(failure).splitlines()[0][:300])
+            print(set_aside[-1], file=sys.stderr)
+    raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
+                         + "\n".join(set_aside))

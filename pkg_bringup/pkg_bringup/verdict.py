@@ -90,8 +90,9 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
         if watch["outages"]:
             reasons.append(f"{watch['outages']} outage(s) of {topic}, the longest "
                            f"{watch['longest_outage_s']:.3f} s")
-    if machine_behind(quality):
-        reasons.append(machine_behind(quality))
+    behind = machine_behind(quality)
+    if behind:
+        reasons.append(behind)
     elif quality and quality["late_pct"] > LATE_DEGRADED_PCT:
         reasons.append(f"{quality['late_pct']:.2f} % of periods late (over "
                        f"{LATE_DEGRADED_PCT} %)")

@@ -11,10 +11,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from pkg_bringup.verdict import MACHINE_BEHIND_PCT
 from pkg_common.domains import DomainLock, participants, private_domain
 from pkg_mcap.reader import read_bag
-from rostest_util import start_module, wait_for_real_time, wait_until
+from rostest_util import set_aside_while_behind, start_module, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 STRANGER = Path(__file__).with_name("stranger.py")
@@ -79,31 +78,11 @@ def plant_late_pct(out: Path) -> float | None:
         return None  # no realtime figures: nothing to say about the machine
 
 
-def kept_real_time(attempt, check, tmp_path: Path, attempts: int = 3) -> None:
-    """``check(*attempt(out))``; an attempt whose check failed while its plant did not keep
-    real time (late in over MACHINE_BEHIND_PCT of its periods) is set aside and the run tried
-    again, up to ``attempts`` in all. Such a run measures the machine, not the lab: in CI
-    (2026-12-17), on a machine at half its speed, a plant late in 93 % of its periods ran
-    0.89x real time and the loop diverged on held commands. Before another attempt the test
-    waits for the machine to keep 1 ms deadlines on its own (``wait_for_real_time``). Every
-    attempt is checked by the same assertions; a failure with the plant on time fails at
-    once."""
-    set_aside = []
-    for number in range(1, attempts + 1):
-        out = tmp_path / f"run{number}"
-        machine = wait_for_real_time() if number > 1 else "not probed"
-        try:
-            check(*attempt(out))
-            return
-        except AssertionError as failure:
-            late = plant_late_pct(out)
-            if late is None or late <= MACHINE_BEHIND_PCT:
-                raise
-            set_aside.append(f"attempt {number} ({machine} before it), plant late in {late} % "
-                             "of its periods: " + str(failure).splitlines()[0][:300])
-            print(set_aside[-1], file=sys.stderr)
-    raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
-                         + "\n".join(set_aside))
+def kept_real_time(attempt, check, tmp_path: Path) -> None:
+    """``check(*attempt(out))``, an attempt spoiled by a machine that did not keep real time
+    set aside (``rostest_util.set_aside_while_behind``); attempt n runs into ``run<n>``."""
+    set_aside_while_behind(lambda n: check(*attempt(tmp_path / f"run{n}")),
+                           lambda n: plant_late_pct(tmp_path / f"run{n}"))
 
 
 def test_a_realtime_run_with_a_disturbance_starts_and_finishes(tmp_path):

@@ -3,7 +3,6 @@
 import math
 
 import pytest
-from pkg_bringup.verdict import MACHINE_BEHIND_PCT
 from pkg_common.messages import joint_state, stamp_to_ns
 from pkg_common.names import JOINT_NAMES
 from pkg_plant.params import PlantConfig
@@ -14,8 +13,8 @@ from rostest_util import (
     Responder,
     pd_law,
     run_module,
+    set_aside_while_behind,
     spinning,
-    wait_for_real_time,
     wait_until,
 )
 
@@ -47,29 +46,21 @@ def test_lockstep_states_equal_the_pure_stepper_bit_for_bit(ros_context, frictio
 
 
 def test_realtime_steps_every_period_with_the_command_held(ros_context):
-    """An attempt whose plant was late in over 10 % of its periods while its check failed is
-    set aside, and tried again once a lone thread keeps 1 ms deadlines (CI, 2026-12-17: a
-    plant 94 % late at 0.85x real time, its responder in the same process 428 ms behind)."""
-    set_aside = []
-    for attempt in range(1, 4):
-        machine = wait_for_real_time() if attempt > 1 else "not probed"
-        node = plant(ros_context, duration=0.5, sync="realtime")
+    """An attempt spoiled by the machine is set aside (CI, 2026-12-17: a plant 94 % late at
+    0.85x real time, its responder in the same process 428 ms behind)."""
+    nodes = {}
+
+    def attempt(number):
+        node = nodes[number] = plant(ros_context, duration=0.5, sync="realtime")
         responder = Responder(ros_context)
-        try:
-            with spinning(ros_context, node, responder):
-                wait_until(node.done.done, 30, "the plant to finish")
-                # states 0..499 (the final one is not published); the last may be in flight
-                wait_until(lambda r=responder: len(r.states) >= 500, 10, "every state")
-            check_every_period_held(node, responder)
-            return
-        except AssertionError as failure:
-            late = 100 * node.periods.late / max(1, node.plant.step)
-            if late <= MACHINE_BEHIND_PCT:
-                raise
-            set_aside.append(f"attempt {attempt} ({machine} before it): plant late in "
-                             f"{late:.1f} % of its periods: {str(failure).splitlines()[0]}")
-    raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
-                         + "\n".join(set_aside))
+        with spinning(ros_context, node, responder):
+            wait_until(node.done.done, 30, "the plant to finish")
+            # states 0..499 (the final one is not published); the last may still be in flight
+            wait_until(lambda: len(responder.states) >= 500, 10, "every state")
+        check_every_period_held(node, responder)
+
+    set_aside_while_behind(attempt, lambda n: 100 * nodes[n].periods.late / max(
+        1, nodes[n].plant.step))
 
 
 def check_every_period_held(node, responder) -> None:
