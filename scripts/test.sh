@@ -19,8 +19,13 @@ if [ ! -f "$fox/node_modules/.package-lock.json" ] || \
   fi
 fi
 # The numeric core is compiled once into numba's on-disk cache (11-13 s on a fresh
-# checkout), so that no node of the first tests compiles while a graph waits for it.
-python -m pkg_bringup.warm >&2
+# checkout) and the nodes' kernels built ahead of time (10-16 s), so that no node of the
+# compiled suite compiles while a graph waits for it. It runs beside the uncompiled tests,
+# which never load either (NUMBA_DISABLE_JIT=1): one core each.
+warm_log="$(mktemp)"
+python -m pkg_bringup.warm >"$warm_log" 2>&1 &
+warm_pid=$!
+trap 'kill "$warm_pid" 2>/dev/null || true' EXIT  # interrupted: no build left running
 # The numerics tests also uncompiled: the same source as plain Python (NUMBA_DISABLE_JIT=1).
 # test_laws' 20 s closed loops are left to the compiled run (75 s more uncompiled); every
 # scenario x law over 20 s is compared uncompiled against compiled in test_compiled.
@@ -31,6 +36,11 @@ uncompiled=(pkg_plant/test/test_friction.py pkg_plant/test/test_model.py
 echo "test: the numerics tests uncompiled (NUMBA_DISABLE_JIT=1)" >&2
 status=0
 NUMBA_DISABLE_JIT=1 python -m pytest -p no:cacheprovider "${uncompiled[@]}" "$@" || status=$?
+warm_status=0
+wait "$warm_pid" || warm_status=$?
+trap - EXIT
+cat "$warm_log" >&2 && rm -f "$warm_log"
+[ "$warm_status" -eq 0 ] || { echo "setup: python -m pkg_bringup.warm failed" >&2; exit 1; }
 [ "$status" -eq 0 ] || [ "$status" -eq 5 ] || exit "$status"  # 5: -k selected none of them
 dirs=()
 for d in pkg_*/test tests; do [ -d "$d" ] && dirs+=("$d"); done
