@@ -326,16 +326,24 @@ def load_done(out: Path, spec: Spec) -> dict:
     return done
 
 
+# Dask keeps the last 1,000 messages of each of its batched streams for its developers
+# (distributed.admin.low-level-log-length), and each task's message carries its points'
+# values: a 10,082-point map grew the client and scheduler's process from 103 to 228 MiB,
+# with no end before 1,000 batches. 10 keeps a few for a traceback.
+LOW_LEVEL_LOG = {"distributed.admin.low-level-log-length": 10}
+
+
 def _client(scheduler: str | None, workers: int):
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
         try:
-            return Client(scheduler, timeout="5s"), None
+            with dask.config.set(LOW_LEVEL_LOG):
+                return Client(scheduler, timeout="5s"), None
         except (OSError, TimeoutError) as err:
             raise ExperimentError("sweep", f"--scheduler {scheduler}: no Dask scheduler "
                                   f"answers ({type(err).__name__}: {err})") from None
-    import dask
 
     # Quieter workers for long CPU-bound tasks: 400 points x 20 s took 133 s with Dask's
     # defaults, 125 s without the worker's 10 ms profiler, and 114 s when the monitors also
@@ -346,12 +354,12 @@ def _client(scheduler: str | None, workers: int):
     with dask.config.set({"distributed.worker.profile.enabled": False,
                           "distributed.admin.system-monitor.interval": "2s",
                           "distributed.worker.memory.monitor-interval": "1s",
-                          "distributed.nanny.pre-spawn-environ": environ}):
+                          "distributed.nanny.pre-spawn-environ": environ, **LOW_LEVEL_LOG}):
         # silence_logs=CRITICAL: a worker's heartbeat racing the cluster's close logged a
         # traceback after a finished sweep; a task's own failure still reaches us via its future
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None, silence_logs=50)
-    return Client(cluster), cluster
+        return Client(cluster), cluster
 
 
 def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int = 0,

@@ -232,3 +232,24 @@ def test_a_cluster_without_our_packages_is_refused_before_any_task_runs(tmp_path
     assert len(lines) == 1 and "lacks pkg_common" in lines[0] and "Traceback" not in out.stderr
     assert not (tmp_path / "m" / "points.jsonl").exists() or \
         not (tmp_path / "m" / "points.jsonl").read_text()
+
+
+def test_the_cluster_keeps_only_a_few_of_the_messages_it_sent():
+    """Each task's message carries its points' values. Dask keeps the last 1,000 messages of
+    every batched stream by default, so a 10,082-point map grew the client's process by
+    125 MiB; the client's stream and the scheduler's to its worker keep at most 10."""
+    from pkg_bringup.sweep import _client
+
+    client, cluster = _client(None, 1)
+    try:
+        for i in range(40):
+            assert client.submit(len, [i] * 100, pure=False).result() == 100
+        logs = {"client": client.scheduler_comm.recent_message_log,
+                **{f"scheduler to {w}": s.recent_message_log
+                   for w, s in cluster.scheduler.stream_comms.items()}}
+        assert len(logs) == 2
+        assert all(0 < len(log) <= 10 for log in logs.values()), {
+            k: len(v) for k, v in logs.items()}
+    finally:
+        client.close()
+        cluster.close()
