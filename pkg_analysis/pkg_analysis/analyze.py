@@ -15,7 +15,9 @@ import sys
 import time
 from pathlib import Path
 
+from pkg_common.safe_files import LinkRefused, make_dirs
 from pkg_common.scripts import script_name
+from pkg_common.text import escaped
 from pkg_mcap.bag_files import custom_data
 from pkg_mcap.reader import BagError, read_bag
 
@@ -52,7 +54,11 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
         warnings.append(f"warning: {path} has no /controller/reference; the tracking error is "
                         f"measured against {run.nominal_source}")
     summary = metrics.summarize(run, settle)
-    run.provenance = custom_data(path)
+    try:
+        run.provenance = custom_data(path)
+    except BagError as err:
+        warnings.append(f"warning: {err}")
+        run.provenance = {}
     figs = figures.all_figures(run, out / "figures", metrics.settled_start(run.t, settle)) \
         if make_figures else None
     return name, run, summary, figs, warnings, time.monotonic() - started
@@ -63,7 +69,7 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
             skip_damaged: bool = False):
     """Metrics, figures and report.md for ``bags``. ``analysed`` maps a bag to its
     :func:`analyse_run` result when that was computed already (or to a future of it)."""
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs(out, "figures")  # neither it nor its figures/ a link
     summaries, figs, runs = [], {}, {}
     for path in bags:
         done = (analysed or {}).get(path)
@@ -73,13 +79,13 @@ def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analys
             done = done.result()
         name, run, summary, run_figs, warnings, seconds = done
         for warning in warnings:
-            log(warning)
+            log(escaped(warning))
         runs[name] = run
         summaries.append(summary)
         if make_figures:
             figs[name] = run_figs
-        log(f"analysed {name}: {len(run.t)} states in {seconds:.2f} s; "
-            f"{report.provenance_line(run.provenance)}")
+        log(escaped(f"analysed {name}: {len(run.t)} states in {seconds:.2f} s; "
+                    f"{report.provenance_line(run.provenance)}"))
     if make_figures and len(summaries) > 1:
         figs["comparison"] = figures.comparison(summaries, out / "figures" / "comparison.png")
     report_path = report.write_report(summaries, figs, out, title, extra, settle,
@@ -124,7 +130,11 @@ def main(argv=None) -> int:
                 for made in animate(run, args.out / "figures" / f"{name}.gif", fps=args.fps):
                     print(f"animation: {made}", file=sys.stderr)
     except BagError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {escaped(err)}", file=sys.stderr)
+        return 2
+    except OSError as err:  # a link where a figure or the report goes, a full disk
+        print(f"error: {err.filename or args.out}: {err.strerror or err}"
+              if not isinstance(err, LinkRefused) else f"error: {err}", file=sys.stderr)
         return 2
     print(report.truth_line())
     print(report.table(summaries))

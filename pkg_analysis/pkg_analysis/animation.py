@@ -8,6 +8,7 @@ scene: the cart at q3 on its rail, bob i at (q3 + L_i cos q_i, -L_i sin q_i).
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.patches import Rectangle  # noqa: E402
+from pkg_common.safe_files import make_dirs, open_write, replace  # noqa: E402
 from pkg_plant.model import positions  # noqa: E402
 from pkg_plant.params import PlantParams  # noqa: E402
 
@@ -100,11 +102,18 @@ def animate(runs, path: Path, params: PlantParams | None = None, fps: float = FP
 
     movie = FuncAnimation(fig, draw, frames=len(frames), blit=False)
     path = Path(path).with_suffix(".gif")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    movie.save(path, writer=PillowWriter(fps=fps), dpi=80)
-    made = [path]
+    make_dirs(path.parent)
+    made = []
+    writers = [(path, PillowWriter(fps=fps))]
     if shutil.which("ffmpeg"):
-        movie.save(path.with_suffix(".mp4"), writer=FFMpegWriter(fps=fps), dpi=80)
-        made.append(path.with_suffix(".mp4"))
+        writers.append((path.with_suffix(".mp4"), FFMpegWriter(fps=fps)))
+    for target, writer in writers:
+        # written to a new file of our own beside it, then moved over: a link at the
+        # target is replaced, never written through
+        temporary = target.with_name(f".{target.stem}.{os.getpid()}{target.suffix}")
+        open_write(target.parent, temporary, exclusive=True).close()
+        movie.save(temporary, writer=writer, dpi=80)
+        replace(target.parent, temporary, target)
+        made.append(target)
     plt.close(fig)
     return made

@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from pkg_common.names import JOINT_NAMES  # noqa: E402
+from pkg_common.safe_files import make_dirs, save_figure
 from pkg_plant.params import PlantParams  # noqa: E402
 
 COLORS = ("black", "tab:blue", "tab:green")  # axes 1, 2, 3 as in the paper's Fig. 5
@@ -42,7 +43,7 @@ def _mark(ax, run, settle_start: float | None) -> None:
 
 
 def _save(fig, path: Path) -> Path:
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)
     return path
 
@@ -177,7 +178,7 @@ def comparison(summaries: list[dict], path: Path) -> Path:
 
 
 def all_figures(run, folder: Path, settle_start: float | None = None) -> list[Path]:
-    folder.mkdir(parents=True, exist_ok=True)
+    make_dirs(folder)
     made = [phase(run, folder / f"{run.name}-phase.png"),
             errors(run, folder / f"{run.name}-errors.png", settle_start),
             forces(run, folder / f"{run.name}-forces.png", settle_start),

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 from pkg_common.names import JOINT_NAMES as JOINTS
+from pkg_common.safe_files import write_text
+from pkg_common.text import escaped
 from pkg_plant.params import PlantParams
 
 COLUMNS = [  # (header, key, format); "settled" = t >= the settled window's start
@@ -74,11 +76,12 @@ def provenance_section(data: dict) -> list[str]:
     if not data:
         return [provenance_line(data), ""]
     lines = ["| made by | |", "|---|---|"]
-    lines += [f"| {label} | `{data[key]}` |" for key, label in PROVENANCE_KEYS if key in data]
+    lines += [f"| {label} | `{escaped(data[key])}` |" for key, label in PROVENANCE_KEYS
+              if key in data]
     params = [k for k in sorted(data) if k.startswith("parameters.")]
     if params:
         lines += ["", "<details><summary>every node's parameters</summary>", ""]
-        lines += [f"- `{k[11:]}`: `{data[k]}`" for k in params]
+        lines += [f"- `{escaped(k[11:])}`: `{escaped(data[k])}`" for k in params]
         lines += ["", "</details>"]
     return lines + [""]
 
@@ -103,7 +106,7 @@ def write_report(summaries: list[dict], figures: dict, folder: Path, title: str,
         lines += [f"![{p.stem}]({p.relative_to(folder)})" for p in figures.get(s["run"], [])]
         lines.append("")
     path = folder / "report.md"
-    path.write_text("\n".join(lines))
+    write_text(folder, path, "\n".join(lines))
     return path
 
 

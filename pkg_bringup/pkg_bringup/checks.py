@@ -8,6 +8,10 @@ The scenarios are ``config/<name>.yaml`` of this package, found through its shar
 from __future__ import annotations
 
 import difflib
+import errno
+import fcntl
+import os
+import shutil
 from pathlib import Path
 
 from pkg_common.names import NODES
@@ -160,17 +164,54 @@ def check_run(scenario: str, law: str, sync: str, duration: float, extra: dict) 
     return bool(values["plant"]["use_disturbance"])
 
 
-def prepare_out(out: Path) -> bool:
-    """Make the output folder; returns whether it was created here. A folder that holds a
-    bag, a path that is a file, or one that cannot be made is refused in one line."""
+OUT_LOCK = ".run.lock"  # in a run's folder: held (flock) by the run writing there
+
+
+class OutClaim:
+    """A run's claim on its ``--out``: an flock on ``OUT_LOCK`` inside it, released by the
+    kernel when the run ends, even by SIGKILL; ``created``: the folder was made here."""
+
+    def __init__(self, out: Path, created: bool, fd: int):
+        self.out, self.created, self._fd = out, created, fd
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+
+
+def prepare_out(out: Path) -> OutClaim:
+    """Make the output folder and claim it for this run. A folder another run is writing
+    into, one that holds a bag, a path that is a file or a link, or one that cannot be made
+    is refused in one line, and nothing in it is touched."""
+    if out.is_symlink():
+        raise ExperimentError("experiment", f"--out {out} is a symbolic link; give the folder "
+                              "it points to")
     if out.exists() and not out.is_dir():
         raise ExperimentError("experiment", f"--out {out} exists and is not a folder")
-    if (out / "metadata.yaml").exists():
-        raise ExperimentError("experiment", f"{out} already holds a bag; choose another --out")
     created = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
+        fd = os.open(out / OUT_LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
+                     0o644)
     except OSError as err:
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        if err.errno == errno.ELOOP:
+            raise ExperimentError("experiment", f"--out {out}: {out / OUT_LOCK} is a symbolic "
+                                  "link; refusing to use it") from None
         raise ExperimentError("experiment", f"--out {out}: cannot create it "
                               f"({err.strerror or err})") from None
-    return created
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+        os.close(fd)
+        raise ExperimentError("experiment", f"--out {out} is in use by another run (pid "
+                              f"{holder}); choose another --out") from None
+    if (out / "metadata.yaml").exists() or (out / "metadata.yaml").is_symlink():
+        os.close(fd)
+        raise ExperimentError("experiment", f"{out} already holds a bag; choose another --out")
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return OutClaim(out, created, fd)

@@ -37,17 +37,20 @@ from pathlib import Path
 from pkg_common.domains import (
     DomainBusy,
     DomainLock,
+    describe_participants,
     locked_private_domain,
     participants,
     stale_ports_warning,
 )
 from pkg_common.hosts import Host, HostNetwork, HostsError
-from pkg_common.names import GRAPH_TOPICS
+from pkg_common.names import RECORDED_TOPICS
+from pkg_common.safe_files import make_dirs, open_write, write_text
 from pkg_common.scripts import script_name
 
 from .checks import ExperimentError, node_values, parse_overrides, prepare_out, scenario_file
 from .placement import HOSTS_ENVIRONMENT, host_commands, placement
 from .provenance import provenance, repeat
+from .repeats import compare_repeat
 from .verdict import Verdict, judge
 
 EXIT_BAD_PARAMETER = 2
@@ -90,7 +93,8 @@ class Node:
 
     def start(self, env) -> None:
         argv = [sys.executable, "-m", *self.args]
-        with open(self.log, "w") as handle:  # the child keeps its own descriptor
+        # the child keeps its own descriptor; a link planted at the log's path is refused
+        with open_write(self.log.parent, self.log) as handle:
             self.proc = subprocess.Popen(
                 self.host.command(argv) if self.host else argv,
                 stdout=handle, stderr=subprocess.STDOUT,
@@ -157,7 +161,7 @@ def build_commands(scenario: str, law: str, sync: str, duration: float, out: Pat
         values |= extra.get(node, {})
         return [a for k, v in values.items() for a in ("-p", f"{k}:={v}")]
 
-    topics = "[" + ",".join(GRAPH_TOPICS) + "]"
+    topics = "[" + ",".join(RECORDED_TOPICS) + "]"
     lockstep = sync == "lockstep"
     # Realtime: a drain every 2 ms, not 20. A 20 ms drain (about 140 messages taken and written
     # at once) held a core long enough that 35-70 % of the stale periods fell in two tenths of
@@ -238,7 +242,7 @@ def run_experiment(scenario: str, law: str, sync: str = "lockstep", duration: fl
             result = _run_locked(scenario, law, sync, duration, out, lock.domain, commands,
                                  log, compose, where, prov)
             if (out / "logs").is_dir():  # what crossed each host's wire
-                (out / "logs" / "hosts.json").write_text(json.dumps(
+                write_text(out, out / "logs" / "hosts.json", json.dumps(
                     [{"address": host.address, "nodes": group, "eth0": host.traffic(),
                       "udp": host.udp()}
                      for host, group in zip(network.hosts, groups)], indent=1))
@@ -265,7 +269,7 @@ def claim_domain(domain: int | None) -> DomainLock:
     present = participants(domain)
     if present:
         lock.release()
-        who = "; ".join(f"pid {pid} ({cmd[:80]})" for pid, cmd in sorted(present.items()))
+        who = describe_participants(present)
         raise ExperimentError("experiment", f"ROS_DOMAIN_ID={domain} already has ROS "
                               f"participants that are not part of this run: {who}. Their "
                               "messages would mix with the run's; choose another domain "
@@ -275,11 +279,21 @@ def claim_domain(domain: int | None) -> DomainLock:
 
 def _run_locked(scenario, law, sync, duration, out, domain, commands, log, compose,
                 where=None, prov=None):
-    created = prepare_out(out)
+    claim = prepare_out(out)
+    try:
+        return _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, log,
+                            compose, where, prov)
+    finally:
+        claim.release()
+
+
+def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, log, compose,
+                 where=None, prov=None):
+    created = claim.created
     logs = out / "logs"
     try:
-        logs.mkdir(parents=True, exist_ok=True)
-        (logs / "provenance.json").write_text(json.dumps(prov or {}, indent=1) + "\n")
+        make_dirs(out, "logs")
+        write_text(out, logs / "provenance.json", json.dumps(prov or {}, indent=1) + "\n")
     except OSError as err:
         if created:
             shutil.rmtree(out, ignore_errors=True)
@@ -414,16 +428,30 @@ def _preload_analysis() -> None:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    recorded = {}
+    recorded, same_run, bag = {}, None, None
     if args.from_bag is not None:
         try:
-            scenario, law, sync, duration, recorded = repeat(args.from_bag)
+            bag = repeat(args.from_bag)
         except ExperimentError as err:
             print(f"error: {err}", file=sys.stderr)
             return EXIT_BAD_PARAMETER
-        args.scenario, args.law = args.scenario or scenario, args.law or law
-        args.sync = args.sync or sync
-        args.duration = args.duration if args.duration is not None else duration
+        recorded = bag.overrides
+        for note in bag.notes:
+            print(f"experiment: --from-bag: {note}", file=sys.stderr)
+        same_run = not args.param and all(
+            given in (None, own) for given, own in ((args.scenario, bag.scenario),
+                                                    (args.law, bag.law), (args.sync, bag.sync),
+                                                    (args.duration, bag.duration)))
+        args.scenario, args.law = args.scenario or bag.scenario, args.law or bag.law
+        args.sync = args.sync or bag.sync
+        args.duration = args.duration if args.duration is not None else bag.duration
+        if bag.changes:
+            print(f"experiment: --from-bag: {len(bag.changes)} live change(s) made again at "
+                  "their recorded steps: " + "; ".join(
+                      f"t={stamp / 1e9:.3f} s " + ", ".join(f"{n} = {v!r}" for n, v in c.items())
+                      for stamp, c in bag.changes)
+                  + ("" if args.sync == "lockstep" else "; in realtime each at the first state "
+                     "at or after its stamp, so not repeated exactly"), file=sys.stderr)
     args.sync = args.sync or "lockstep"
     args.duration = args.duration if args.duration is not None else 20.0
     out = args.out or Path("runs") / f"{args.scenario}-{args.law}"
@@ -453,6 +481,12 @@ def main(argv=None) -> int:
               file=sys.stderr)
         return result.code
     verdict = result.verdict or Verdict("failed" if result.code else "ok")
+    if bag is not None and result.code == 0 and (out / "metadata.yaml").exists():
+        for level, line in compare_repeat(args.from_bag, out, bag, args.sync, same_run):
+            if level == "degraded":
+                verdict.degrade(line)
+            else:
+                print(f"experiment: --from-bag: {line}", file=sys.stderr)
     if (out / "metadata.yaml").exists():
         from pkg_analysis.analyze import analyse
         from pkg_analysis.report import table

@@ -16,23 +16,38 @@ file and the nodes differ). Set them with `--ros-args -p NAME:=VALUE`, a `--para
 `run_experiment.sh --param NODE:NAME:=VALUE`; an integer for a float parameter is that float.
 What they mean: the other files in docs/ (topics.md, faults.md, laws.md, bags.md). Laws of
 other packages add their own `<law>.*` parameters (not listed).
+
+**live**: whether the parameter may change while the node runs (`scripts/set_param.sh`).
+Every other parameter is declared read-only, and rcl refuses a set of it from any participant
+in the domain. Only the controller's law, its gains and `switch_blend` are live: each change
+takes effect at the next state, is published on `/controller/live_changes` with that state's
+stamp, recorded, and made again at the same step by `run_experiment.sh --from-bag`.
 """
 
 
 def nodes() -> dict:
     """node name -> {parameter: default}, the built-in laws only."""
+    return {node: values for node, (values, _) in declared().items()}
+
+
+def declared() -> dict:
+    """node name -> ({parameter: default}, the names that may change live)."""
     from pkg_disturbance.profiles import defaults as disturbance_defaults
     from pkg_mcap.recorder_node import parameters as recorder_parameters
     from pkg_mcap.replay_node import parameters as replay_parameters
     from pkg_plant.plant_node import parameters as plant_parameters
+    from pkg_viz.live_view_node import defaults as live_view_defaults
 
     from pkg_controllers import laws
 
     others = {spec.prefix for name, spec in laws.registry().items() if name not in laws.BUILTIN}
     controller = {k: v for k, v in laws.defaults().items() if k.split(".")[0] not in others}
-    return {"plant": plant_parameters(), "controller": controller,
-            "disturbance": disturbance_defaults(), "recorder": recorder_parameters(),
-            "replay": replay_parameters()}
+    live = set(laws.live_parameters())
+    return {"plant": (plant_parameters(), ()),
+            "controller": (controller, tuple(n for n in controller if n in live)),
+            "disturbance": (disturbance_defaults(), ()),
+            "recorder": (recorder_parameters(), ()), "replay": (replay_parameters(), ()),
+            "live_view": (live_view_defaults(), ())}
 
 
 def _kind(value) -> str:
@@ -43,12 +58,13 @@ def _kind(value) -> str:
 
 def render() -> str:
     lines = [HEAD]
-    for node, values in nodes().items():
-        lines += [f"## {node}", "", "| parameter | default | type |", "|---|---|---|"]
+    for node, (values, live) in declared().items():
+        lines += [f"## {node}", "", "| parameter | default | type | live |", "|---|---|---|---|"]
         for name in sorted(values):
             value = values[name]
             shown = json.dumps(list(value) if isinstance(value, tuple) else value)
-            lines.append(f"| `{name}` | `{shown}` | {_kind(value)} |")
+            lines.append(f"| `{name}` | `{shown}` | {_kind(value)} | "
+                         f"{'yes' if name in live else 'no'} |")
         lines.append("")
     return "\n".join(lines)
 

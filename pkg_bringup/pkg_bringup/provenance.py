@@ -12,19 +12,26 @@ ISO 8601), ``command``.
 from __future__ import annotations
 
 import json
+import math
 import os
 import platform
 import shlex
 import subprocess
 import sys
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
+
+from pkg_common.text import escaped
+from pkg_controllers.live_changes import NAME as REPEAT_CHANGES
+from pkg_controllers.live_changes import schedule_text
 
 from .checks import ExperimentError
 
 ROOT = Path(__file__).resolve().parents[2]
 RUN_NODES = ("plant", "controller", "disturbance")
-NOT_REPEATED = {"status_file", "sync", "duration", "law"}  # the run's own, set again by it
+# the run's own, set again by it; repeat_changes comes from the bag's /controller/live_changes
+NOT_REPEATED = {"status_file", "sync", "duration", "law", "repeat_changes"}
 
 
 def lab_version(root: Path = ROOT) -> str:
@@ -82,25 +89,101 @@ def _text(value) -> str:
     return str(value)
 
 
-def repeat(bag: Path):
-    """(scenario, law, sync, duration, overrides) that run ``bag``'s run again: the
-    parameters the nodes were given that differ from the scenario file's and the defaults
-    today (so a scenario file changed since still gives the recorded run)."""
-    from .checks import node_values
+SCHEDULING = {"fifo_priority", "idle_scheduling", "batch_scheduling"}  # never from a bag
 
-    data = read(bag)
+
+@dataclass
+class Repeat:
+    """What ``--from-bag`` takes from a bag, every value checked as the command line's."""
+
+    scenario: str
+    law: str
+    sync: str
+    duration: float
+    overrides: dict  # node -> {name: value text}, as --param gives them
+    changes: list  # [(stamp_ns, {name: value})]: the live changes it recorded
+    notes: list  # lines for the user: what was not taken from the bag, and why
+
+
+def _bag_error(bag: Path, text: str) -> ExperimentError:
+    return ExperimentError("experiment", f"--from-bag {bag}: {escaped(text)}")
+
+
+def _recorded_parameters(bag: Path, data: dict, node: str) -> dict:
+    text = data.get(f"parameters.{node}", "{}")
+    try:
+        recorded = json.loads(text)
+    except ValueError:
+        raise _bag_error(bag, f"its custom_data parameters.{node} is not JSON "
+                         f"({text[:60]!r})") from None
+    if not isinstance(recorded, dict):
+        raise _bag_error(bag, f"its custom_data parameters.{node} is a "
+                         f"{type(recorded).__name__}, not a mapping of parameters")
+    return recorded
+
+
+def repeat(bag: Path) -> Repeat:
+    """How to run ``bag``'s run again: its scenario (a registered name only), law, sync and
+    duration, the parameters the nodes were given that differ from the scenario file's and
+    the defaults today (so a scenario file changed since still gives the recorded run),
+    and its live changes. A bag is data: nothing in it chooses a file, a folder or a
+    process's scheduling; a malformed value is one line (ExperimentError)."""
+    from pkg_mcap.bag_files import BagError
+
+    from .checks import law_names, node_values, scenarios
+    from .repeats import recorded_changes
+
+    if not (bag.is_dir() or bag.is_file()):
+        raise ExperimentError("experiment", f"--from-bag {bag}: no such bag (a bag folder or "
+                              "an .mcap file)")
+    try:
+        data = read(bag)
+    except BagError as err:
+        raise ExperimentError("experiment", f"--from-bag {escaped(err)}") from None
     missing = [k for k in ("scenario", "law", "sync", "duration") if k not in data]
     if missing:
         raise ExperimentError("experiment", f"--from-bag {bag}: the bag does not say how it was "
                               f"made (no {', '.join(missing)} in its custom_data); it was "
                               "recorded by another tool or an older lab")
     scenario, law, sync = data["scenario"], data["law"], data["sync"]
-    duration = float(data["duration"])
+    if scenario not in scenarios():
+        raise _bag_error(bag, f"it names the scenario {scenario[:80]!r}, which is not a "
+                         "registered scenario (one of " + ", ".join(scenarios()) + ")")
+    if law not in law_names():
+        raise _bag_error(bag, f"it names the law {law[:80]!r}, which is not registered here "
+                         "(one of " + ", ".join(law_names()) + ")")
+    if sync not in ("lockstep", "realtime"):
+        raise _bag_error(bag, f"its sync {sync[:40]!r} is not lockstep or realtime")
+    try:
+        duration = float(data["duration"])
+    except ValueError:
+        duration = math.nan
+    if not (math.isfinite(duration) and duration > 0):
+        raise _bag_error(bag, f"its duration {data['duration'][:40]!r} is not a number of "
+                         "seconds > 0")
     now = node_values(scenario, law, sync, duration, {})
-    extra = {}
+    extra, notes = {}, []
     for node in RUN_NODES:
-        recorded = json.loads(data.get(f"parameters.{node}", "{}"))
-        for name, value in recorded.items():
-            if name not in NOT_REPEATED and now[node].get(name) != value:
+        for name, value in _recorded_parameters(bag, data, node).items():
+            if name in SCHEDULING and value != now[node].get(name):
+                notes.append(f"the bag's {node} {name} = {escaped(value)!s:.40} is not "
+                             f"applied (scheduling is the command line's: --param "
+                             f"{node}:{name}:=...)")
+            elif name not in NOT_REPEATED and name not in now[node]:
+                notes.append(f"the bag's {node} {escaped(name)!s:.60} is not a parameter of "
+                             f"{node} here; left out")
+            elif name not in NOT_REPEATED and now[node][name] != value:
                 extra.setdefault(node, {})[name] = _text(value)
-    return scenario, law, sync, duration, extra
+    changes = recorded_changes(bag)
+    if changes:
+        extra.setdefault("controller", {})[REPEAT_CHANGES] = _quoted(schedule_text(changes))
+    try:  # the bag's values pass the command line's checks, by the nodes' own configure
+        node_values(scenario, law, sync, duration, extra, label="the bag")
+    except ExperimentError as err:
+        raise _bag_error(bag, str(err)) from None
+    return Repeat(scenario, law, sync, duration, extra, changes, notes)
+
+
+def _quoted(text: str) -> str:
+    """``text`` as a YAML string for ``-p NAME:=VALUE`` (rcl would read JSON as a list)."""
+    return "'" + text.replace("'", "''") + "'"

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pkg_common.safe_files import make_dirs, open_write, write_text
 from pkg_common.scripts import script_name
 
 from pkg_analysis import metrics
@@ -311,8 +312,8 @@ def load_done(out: Path, spec: Spec) -> dict:
             raise ExperimentError("sweep", f"{out} holds a sweep of other laws, axes or "
                                   "settings (sweep.json); choose another --out")
     else:
-        out.mkdir(parents=True, exist_ok=True)
-        spec_file.write_text(json.dumps(spec.as_dict(), indent=1))
+        make_dirs(out)
+        write_text(out, spec_file, json.dumps(spec.as_dict(), indent=1))
     done = {}
     points = out / "points.jsonl"
     if points.exists():
@@ -422,7 +423,7 @@ def write_csv(rows: list, spec: Spec, path: Path) -> None:
     import csv
 
     header = ["law", *(a.name for a in spec.axes), *COLUMNS]
-    with open(path, "w", newline="") as handle:
+    with open_write(path.parent, path, newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(header)
         for row in rows:

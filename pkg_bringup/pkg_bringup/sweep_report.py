@@ -11,6 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from pkg_common.safe_files import make_dirs, save_figure, write_text
 
 METRIC = "rms_1"  # settled RMS of q1 [rad]
 
@@ -93,14 +94,14 @@ def curves(rows, spec, long, short, path: Path, marks=()) -> Path:
     ax.set_title(f"{spec.scenario}, {spec.duration:g} s runs", fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return path
 
 
 def maps(rows, spec, out: Path, marks=()) -> list[Path]:
     figures = out / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
+    make_dirs(out, "figures")
     made = []
     axes = list(spec.axes)
     if len(axes) == 2 and min(len(a.values) for a in axes) <= SHORT_AXIS:
@@ -122,7 +123,7 @@ def maps(rows, spec, out: Path, marks=()) -> list[Path]:
             ax.set_ylabel("settled RMS e1 [rad] (red: diverged)")
             ax.set_title(f"{law}: {spec.scenario}")
             path = figures / f"{law}-{a.name.replace(':', '_')}.png"
-            fig.savefig(path, dpi=90)
+            save_figure(fig, path, dpi=90)
             plt.close(fig)
             made.append(path)
             continue
@@ -135,7 +136,7 @@ def maps(rows, spec, out: Path, marks=()) -> list[Path]:
                      f"{law}, {spec.scenario} (× diverged; worst over other axes; one colour "
                      "scale for all laws)", limits=color_range(tables))
             path = figures / f"{law}-{x.name.replace(':', '_')}-{y.name.replace(':', '_')}.png"
-            fig.savefig(path, dpi=90)
+            save_figure(fig, path, dpi=90)
             plt.close(fig)
             made.append(path)
     if {"slotine_li", "fpt_svd"} <= set(spec.laws) and len(axes) >= 2:
@@ -147,7 +148,7 @@ def maps(rows, spec, out: Path, marks=()) -> list[Path]:
             _heatmap(ax, ratio, xs, ys, x.name, y.name, "Slotine-Li / FPT/SVD settled RMS e1",
                      label="ratio")
             path = figures / f"ratio-{x.name.replace(':', '_')}-{y.name.replace(':', '_')}.png"
-            fig.savefig(path, dpi=90)
+            save_figure(fig, path, dpi=90)
             plt.close(fig)
             made.append(path)
     return made
@@ -182,5 +183,5 @@ def write_report(rows, spec, out: Path, command: str, marks=()) -> Path:
                      + (f"{min(ok):.3e} | {np.median(ok):.3e} |" if ok else "– | – |"))
     lines += [""] + [f"![{p.stem}]({p.relative_to(out)})" for p in figures] + [""]
     path = out / "report.md"
-    path.write_text("\n".join(lines))
+    write_text(out, path, "\n".join(lines))
     return path

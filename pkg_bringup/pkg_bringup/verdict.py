@@ -35,6 +35,12 @@ class Verdict:
     reasons: list = field(default_factory=list)
     quality: dict = field(default_factory=dict)  # realtime figures, when the run had them
 
+    def degrade(self, reason: str) -> None:
+        """A finished run with one more thing wrong: ``ok`` becomes ``degraded``."""
+        if self.kind == "ok":
+            self.kind = "degraded"
+        self.reasons.append(reason)
+
     def line(self) -> str:
         return self.kind + (": " + "; ".join(self.reasons) if self.reasons else "")
 

@@ -18,10 +18,12 @@ files lack. So a private domain is one whose ports have no file at all.
 from __future__ import annotations
 
 import argparse
+import errno
 import fcntl
 import os
 import random
 import re
+import stat
 import sys
 import tempfile
 from pathlib import Path
@@ -96,23 +98,57 @@ def stale_ports_warning(domain: int) -> str | None:
             f"--clean {domain}) or choose another domain")
 
 
-LOCK_DIR = Path(tempfile.gettempdir()) / "adaptive_control_lab_domains"
+# one per user: private (0700), so no other user can plant a link in it
+LOCK_DIR = Path(tempfile.gettempdir()) / f"adaptive_control_lab_domains-{os.geteuid()}"
 
 
 class DomainBusy(RuntimeError):
     """The domain is held by another run (its lock), or has participants of others."""
 
 
+class LockDirRefused(RuntimeError):
+    """The lock folder, or a lock file in it, is not safe to use (a link, someone else's)."""
+
+
+def private_lock_dir(lock_dir: Path) -> Path:
+    """``lock_dir``, made private (0700, ours) if missing; a path there that is a link, not a
+    folder or someone else's is refused (any user can create it in /tmp
+    first, and plant a link where a lock file should be)."""
+    try:
+        os.mkdir(lock_dir, 0o700)
+    except FileExistsError:
+        pass
+    st = os.lstat(lock_dir)
+    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
+        raise LockDirRefused(f"{lock_dir} is not a folder (a link or a file); refusing to use "
+                             "it for the domain locks: remove it")
+    if st.st_uid != os.geteuid():
+        raise LockDirRefused(f"{lock_dir} belongs to uid {st.st_uid}, not to us (uid "
+                             f"{os.geteuid()}); refusing to use it for the domain locks: "
+                             "remove it")
+    if st.st_mode & 0o077:  # ours, made open by an older lab: closed again
+        os.chmod(lock_dir, 0o700)
+    return lock_dir
+
+
 class DomainLock:
     """An exclusive lock on one domain for the life of a run (flock: the kernel releases it
     when the holder dies, even by SIGKILL). Two runs drawn or given the same domain at the
-    same instant cannot both hold it; a random draw alone could not tell them apart."""
+    same instant cannot both hold it; a random draw alone could not tell them apart. The
+    lock file is opened without following a link, in a private folder, and written only once
+    it is held."""
 
     def __init__(self, domain: int, lock_dir: Path = LOCK_DIR):
         self.domain = domain
-        lock_dir.mkdir(parents=True, exist_ok=True)
-        self.path = lock_dir / f"{domain}.lock"
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+        self.path = private_lock_dir(lock_dir) / f"{domain}.lock"
+        try:
+            self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC,
+                               0o600)
+        except OSError as err:
+            if err.errno == errno.ELOOP:
+                raise LockDirRefused(f"{self.path} is a symbolic link; refusing to use it as "
+                                     "a lock: remove it") from None
+            raise
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -209,6 +245,27 @@ def participants(domain: int, exclude=()) -> dict[int, str]:
                 cmd = b"?"
             found[pid] = cmd.decode(errors="replace").strip()
     return found
+
+
+def participant_name(command: str) -> str:
+    """What a participant is, from its command line: the ROS node it names (``-r
+    __node:=NAME``), else the module it runs (``-m MODULE``), else its program; whatever the
+    length of the interpreter's path."""
+    args = command.split()
+    for arg in args:
+        if arg.startswith("__node:="):
+            return f"node {arg.split(':=', 1)[1]}"
+    if "-m" in args[:-1]:
+        return args[args.index("-m") + 1]
+    return Path(args[0]).name if args else "?"
+
+
+def describe_participants(found: dict[int, str]) -> str:
+    """'pid 12 (pkg_controllers.controller_node: python3.11 -m ...)'; each command cut at 80
+    characters after its name."""
+    return "; ".join(f"pid {pid} ({participant_name(cmd)}: "
+                     f"{Path(cmd.split(' ', 1)[0]).name} {cmd.partition(' ')[2][:80]})"
+                     for pid, cmd in sorted(found.items()))
 
 
 def remove_stale_ports(domain: int, shm_dir: Path = SHM_DIR) -> list[Path]:

@@ -9,6 +9,10 @@ FRICTION = "/plant/friction"
 REFERENCE = "/controller/reference"
 INTERNALS = "/controller/internals"
 CLOCK = "/clock"
+LIVE_CHANGES = "/controller/live_changes"  # rcl_interfaces/ParameterEvent, state-stamped
+PARAMETER_EVENTS = "/parameter_events"  # rclpy's own, every node's
 GRAPH_TOPICS = (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE, REFERENCE, INTERNALS,
                 CLOCK)
 NODES = ("plant", "controller", "disturbance", "recorder")
+# what a run records: the graph, and the live parameter changes (both topics)
+RECORDED_TOPICS = (*GRAPH_TOPICS, LIVE_CHANGES, PARAMETER_EVENTS)

@@ -2,9 +2,10 @@
 
     python -m pkg_common.param_client NODE NAME:=VALUE [NAME:=VALUE ...] [--timeout S]
 
-VALUE is read as YAML (``fpt_svd``, ``20.0``, ``[1.0, 2.0, 3.0]``, ``true``). Exits 0 when
-every change was accepted, 1 with the node's reason when one was refused, 3 when the node did
-not answer.
+VALUE is read as YAML (``fpt_svd``, ``20.0``, ``[1.0, 2.0, 3.0]``, ``true``). Only a node's
+live parameters change while it runs (docs/parameters.md); the others are read-only and rcl
+refuses them. Exits 0 when every change was accepted, 1 with the node's reason, one line per
+refused change, 3 when the node did not answer.
 """
 
 from __future__ import annotations
@@ -70,7 +71,11 @@ def main(argv=None) -> int:
             if result.successful:
                 print(f"set {args.node} {param.name} = {param.value!r}")
             else:
-                print(f"refused {args.node} {param.name} = {param.value!r}: {result.reason}",
+                reason = result.reason
+                if reason.startswith("Trying to set a read-only parameter"):
+                    reason = ("read-only: fixed for the run (only the live parameters change "
+                              "while a node runs: docs/parameters.md)")
+                print(f"refused {args.node} {param.name} = {param.value!r}: {reason}",
                       file=sys.stderr)
                 code = 1
         return code

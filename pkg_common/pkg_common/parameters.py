@@ -6,12 +6,16 @@ and checked here against the kind of its default: an integer for a float is take
 float, at start-up, from a params file and at run time; any other wrong type is refused with a
 message that names the parameter, its value and what is allowed. A parameter given to the node
 that it does not declare is reported with the nearest declared name.
+
+Only the parameters a node names as ``live`` may change while it runs; every other one is
+declared ``read_only`` in its descriptor, so that rcl itself refuses a set from any
+participant in the domain (a path, a priority, the timing: what a stranger must not change).
 """
 
 from __future__ import annotations
 
 import difflib
-from typing import Callable
+from typing import Callable, Iterable
 
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
@@ -23,22 +27,29 @@ IGNORED_OVERRIDES = ("use_sim_time", "start_type_description_service")
 
 
 def declare(node: Node, defaults: dict,
-            on_set: Callable[[list], SetParametersResult] | None = None) -> dict:
+            on_set: Callable[[list], SetParametersResult] | None = None,
+            live: Iterable[str] = ()) -> dict:
     """Declare every parameter of ``defaults``; return the values in force, coerced.
 
-    ``on_set(params)`` is called on a change at run time with the parameters already coerced;
-    a wrongly typed value is refused before it gets there. Raises ParameterError at start-up.
+    ``live``: the names that may change at run time; the others are read-only. ``on_set
+    (params)`` is called on a change at run time with the parameters already coerced; a
+    wrongly typed value is refused before it gets there. Raises ParameterError at start-up.
     """
+    live = frozenset(live)
+    unknown = live - defaults.keys()
+    if unknown:
+        raise ValueError(f"live parameters not declared: {sorted(unknown)}")
     kinds = {name: parameter_kind(default) for name, default in defaults.items()}
-    values, fixed = {}, []
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    values = {}
     for name, default in defaults.items():
-        node.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True))
-        raw = node.get_parameter(name).value
+        given = overrides.get(name)
+        raw = given.value if given is not None else default
+        # coerced before it is declared (5 -> 5.0, [1, 2] -> [1.0, 2.0]): a read-only
+        # parameter cannot be set afterwards, and `param get` shows the declared kind
         values[name] = coerce(name, raw, kinds[name])
-        if repr(values[name]) != repr(raw):  # 5 -> 5.0, [1, 2] -> [1.0, 2.0]
-            fixed.append(Parameter(name, value=values[name]))
-    if fixed:
-        node.set_parameters(fixed)  # stored as the declared kind, as `param get` will show
+        node.declare_parameter(name, values[name], ParameterDescriptor(
+            dynamic_typing=True, read_only=name not in live), ignore_override=True)
     _warn_unknown(node, defaults)
 
     def pre_set(params: list) -> list:

@@ -2,8 +2,11 @@
 
 A thin adapter around :class:`pkg_controllers.law_runner.LawRunner`: CDR bytes in and out
 (:mod:`pkg_common.wire`), parameters to a law (:mod:`pkg_controllers.laws`). ``law`` picks the
-law at start; setting any parameter on the running node (``law`` included) is validated at once
-and takes effect at the next state, the (new) law restarting from the current state.
+law at start. Only the law, its gains and ``switch_blend`` may change while the node runs
+(:func:`pkg_controllers.laws.live_parameters`; the others are read-only): a change is validated
+at once and takes effect at the next state, the (new) law restarting from the current state;
+the node logs it and publishes it on ``/controller/live_changes`` with that state's stamp, and
+``repeat_changes`` makes recorded changes again at their stamps (:mod:`.live_changes`).
 ``/joint_states`` is taken from its one publisher only (:mod:`pkg_common.sources`); with
 ``answer_newest`` (default) a node that fell behind answers only the newest of the states queued
 for it, not each in turn (realtime: a command for an older state is too old to use). A tracking
@@ -17,7 +20,14 @@ import json
 from pathlib import Path
 
 from pkg_common.messages import check_joint_message, graph_qos, stamp_to_ns
-from pkg_common.names import INTERNALS, JOINT_COMMANDS, JOINT_NAMES, JOINT_STATES, REFERENCE
+from pkg_common.names import (
+    INTERNALS,
+    JOINT_COMMANDS,
+    JOINT_NAMES,
+    JOINT_STATES,
+    LIVE_CHANGES,
+    REFERENCE,
+)
 from pkg_common.parameters import accept, declare, refuse
 from pkg_common.runner import (
     EXIT_FAILURE,
@@ -26,10 +36,13 @@ from pkg_common.runner import (
     run_node,
     wait_acknowledged,
 )
+from pkg_common.safe_files import write_text
 from pkg_common.sources import SingleSource
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
@@ -37,7 +50,8 @@ from sensor_msgs.msg import JointState
 from pkg_common import jit
 
 from .law_runner import LawRunner
-from .laws import configure, defaults, make_law
+from .laws import configure, defaults, live_parameters, make_law
+from .live_changes import parse_schedule
 
 STATE_WIRE = JointStateWire(JOINT_NAMES, 3, 3, 3)
 COMMAND_WIRE = JointStateWire(JOINT_NAMES, 0, 0, 3)
@@ -63,8 +77,11 @@ class ControllerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, defaults(), self._on_set_parameters)
+        self._values = declare(self, defaults(), self._on_set_parameters,
+                               live=live_parameters())
         self.config = configure(self._values)
+        self._schedule = parse_schedule(self._values["repeat_changes"], live_parameters())
+        self._unstamped: list[dict] = []  # accepted changes, before the state they act at
         if self._values["fifo_priority"]:
             apply_fifo_priority(self, self._values["fifo_priority"])
         self.refused = 0
@@ -77,6 +94,7 @@ class ControllerNode(Node):
         self.pub_command = self.create_publisher(JointState, JOINT_COMMANDS, out_qos)
         self.pub_reference = self.create_publisher(JointState, REFERENCE, out_qos)
         self.pub_internals = self.create_publisher(JointState, INTERNALS, out_qos)
+        self.pub_changes = self.create_publisher(ParameterEvent, LIVE_CHANGES, out_qos)
         self.source = SingleSource(self, JointState, JOINT_STATES, self._on_state, graph_qos(),
                                    newest_only=self._values["answer_newest"])
         self.create_timer(0.1, self._poll_sources)
@@ -98,14 +116,38 @@ class ControllerNode(Node):
             law = make_law(config)
         except ParameterError as err:
             return refuse(str(err))
-        if values["fifo_priority"] != self._values["fifo_priority"]:
-            apply_fifo_priority(self, values["fifo_priority"])
         self._values, self.config = values, config
-        self._max_error = values["max_error"]
-        self.source.newest_only = values["answer_newest"]
         self.runner.replace(law, values["effort_limit"], values["nominal_dt"],
                             values["observe_applied"], values["switch_blend"])
+        self._unstamped.append({p.name: p.value for p in params})
         return accept()
+
+    def _make_scheduled_changes(self, stamp: int) -> None:
+        """repeat_changes: the recorded changes due at or before this (new) state."""
+        while self._schedule and self._schedule[0][0] <= stamp:
+            at, changes = self._schedule.pop(0)
+            result = self.set_parameters_atomically(
+                [Parameter(name, value=value) for name, value in changes.items()])
+            late = "" if at == stamp else f" (recorded at t={at / 1e9:.3f} s)"
+            if not result.successful:
+                self.get_logger().error(f"controller: the recorded change {changes}{late} was "
+                                        f"refused: {result.reason}")
+            elif late:
+                self.get_logger().warn(f"controller: the recorded change {changes} made at "
+                                       f"t={stamp / 1e9:.3f} s{late}: not repeated exactly")
+
+    def _stamp_changes(self, stamp: int) -> None:
+        """The changes accepted since the last state act from this one: logged, published."""
+        for changes in self._unstamped:
+            event = ParameterEvent(node=self.get_fully_qualified_name())
+            event.stamp.sec, event.stamp.nanosec = divmod(stamp, 1_000_000_000)
+            event.changed_parameters = [Parameter(name, value=value).to_parameter_msg()
+                                        for name, value in changes.items()]
+            self.pub_changes.publish(event)
+            self.get_logger().info(
+                "controller: live change " + ", ".join(f"{n} = {v!r}" for n, v in changes.items())
+                + f" takes effect at the state of t={stamp / 1e9:.3f} s (stamp {stamp} ns)")
+        self._unstamped.clear()
 
     def _poll_sources(self) -> None:
         for line in self.source.poll():
@@ -138,6 +180,9 @@ class ControllerNode(Node):
             self.get_logger().warn(f"no command for a /joint_states message ({self.refused} "
                                    f"refused): {reason}", throttle_duration_sec=1.0)
             return
+        last = self.runner.last
+        if self._schedule and (last is None or stamp != last.stamp_ns):
+            self._make_scheduled_changes(stamp)
         answer = self.runner.answer(stamp, q, qd, applied)
         if answer.repeated:  # the plant re-sent a state: answer it again, as is
             self.pub_command.publish(self._command_bytes)
@@ -146,6 +191,8 @@ class ControllerNode(Node):
             getattr(self.get_logger(), level)(message, throttle_duration_sec=1.0)
         self._command_bytes = COMMAND_WIRE.encode(stamp, (), (), answer.effort)
         self.pub_command.publish(self._command_bytes)  # first: the plant is waiting for it
+        if self._unstamped:
+            self._stamp_changes(stamp)
         out = answer.output
         self._check_error(stamp, q, out.q_nominal)
         self.pub_reference.publish(REFERENCE_WIRE.encode(stamp, out.q_nominal, out.qd_nominal,
@@ -158,7 +205,8 @@ class ControllerNode(Node):
         self.pub_internals.publish(wire.encode(stamp, (1.0, *out.internals.values())))
 
     def shutdown_hook(self) -> None:
-        wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals))
+        wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals,
+                                 self.pub_changes))
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "
                                f"from strangers {self.source.chain.refused}, passed over for a "
                                f"newer state {self.source.skipped}")
@@ -169,7 +217,7 @@ class ControllerNode(Node):
                       "strangers": self.source.strangers, "counts": self.runner.counts,
                       "passed_over": self.source.skipped}
             try:
-                Path(path).write_text(json.dumps(status, indent=1) + "\n")
+                write_text(Path(path).parent, path, json.dumps(status, indent=1) + "\n")
             except OSError as err:
                 self.get_logger().error(f"controller: could not write {path}: {err}")
 

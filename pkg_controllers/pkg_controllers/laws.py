@@ -37,6 +37,7 @@ from pkg_common.validation import (
 from pkg_plant.params import MODELS, PlantParams
 
 from .fpt_svd import FptSvdGains
+from .live_changes import parse_schedule
 from .slotine_li import SlotineLiGains
 from .trajectory import NominalTrajectory
 
@@ -182,12 +183,15 @@ def defaults() -> dict:
     # switch_blend [s]: after a law switch at run time both laws run and the command goes
     # from the old law's to the new one's over this long (0: at once); the new law is seeded
     # from the last command (pkg_controllers.law_runner)
+    # repeat_changes: live changes to make at recorded stamps (pkg_controllers.live_changes;
+    # run_experiment.sh --from-bag sets it from the bag's /controller/live_changes)
     # answer_newest: of the states queued when the node gets to them, answer only the newest
     # (the node's, not the law's: in realtime the others are too old to use; in lockstep only
     # one state is ever queued)
     values = {"law": "slotine_li", "model.variant": "paper", "effort_limit": 1.0e5,
               "nominal_dt": 0.001, "fifo_priority": 0, "max_error": 1.0, "status_file": "",
-              "observe_applied": True, "switch_blend": 0.5, "answer_newest": True}
+              "observe_applied": True, "switch_blend": 0.5, "answer_newest": True,
+              "repeat_changes": ""}
     exact = PlantParams()
     values |= {f"model.{k}": getattr(exact, k) for k in PlantParams.__dataclass_fields__}
     for prefix, spec in _prefixes().items():
@@ -198,6 +202,16 @@ def defaults() -> dict:
     return values
 
 
+def live_parameters() -> tuple:
+    """The controller's parameters that may change while it runs: the law and every law's
+    gains (the experiment's knobs; a change restarts the law bumplessly at the next state and
+    is recorded with that state's stamp) and ``switch_blend``. The model estimate, the
+    trajectory, the limits, the timing, the scheduling and the paths are the run's own."""
+    gains = [f"{prefix}.{param}" for prefix, spec in _prefixes().items()
+             for param, _, _ in spec.params]
+    return ("law", "switch_blend", *gains)
+
+
 def configure(values: dict) -> ControllerConfig:
     """Parameter values -> a validated ControllerConfig; raises ParameterError."""
     require_positive("effort_limit", values["effort_limit"])
@@ -205,6 +219,7 @@ def configure(values: dict) -> ControllerConfig:
     require_nonnegative("max_error", values.get("max_error", 0.0))
     require_range("switch_blend", values.get("switch_blend", 0.0), 0.0, 10.0, "s")
     check_fifo_priority(values.get("fifo_priority", 0))  # the node's, not the law's
+    parse_schedule(values.get("repeat_changes", ""), live_parameters())
     configs = {}
     try:
         for prefix, spec in _prefixes().items():

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from pkg_common.messages import graph_qos
 from pkg_common.names import DISTURBANCE, JOINT_NAMES, JOINT_STATES
-from pkg_common.parameters import declare, refuse
+from pkg_common.parameters import declare
 from pkg_common.runner import run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, header_stamp_ns
@@ -53,8 +53,7 @@ class DisturbanceNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, defaults(), lambda params: refuse(
-            "disturbance parameters are fixed for the run; restart"))
+        self._values = declare(self, defaults())  # nothing live: every one read-only
         self.config = configure(self._values)
         replay = load_replay(self.config.bag) if self.config.profile == "replay" else None
         self.profile = make_profile(self.config, np.random.default_rng(self.config.seed),

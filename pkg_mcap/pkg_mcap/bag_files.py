@@ -199,7 +199,8 @@ def _read_sqlite(folder: Path) -> McapContents:
 def custom_data(path) -> dict:
     """How a bag was made: metadata.yaml's ``custom_data``, else the MCAP metadata record
     ``adaptive_control_lab.provenance`` of its first file (a file alone, or a bag whose
-    metadata.yaml is lost); {} when it has neither."""
+    metadata.yaml is lost); {} when it has neither. Raises BagError when ``custom_data`` is
+    there but not a mapping (a bag is data: its shape is checked, never assumed)."""
     from mcap.reader import make_reader
 
     from .bag_writer import PROVENANCE
@@ -212,7 +213,11 @@ def custom_data(path) -> dict:
         except yaml.YAMLError:
             info = None
         if isinstance(info, dict) and info.get("custom_data"):
-            return {str(k): str(v) for k, v in info["custom_data"].items()}
+            given = info["custom_data"]
+            if not isinstance(given, dict):
+                raise BagError(f"{meta}: custom_data is a {type(given).__name__}, not a "
+                               "mapping of strings; its provenance is not used")
+            return {str(k): str(v) for k, v in given.items()}
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     for file in files[:1]:
         try:

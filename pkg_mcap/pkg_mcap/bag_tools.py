@@ -31,6 +31,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
+import re
 import sys
 from collections import defaultdict
 from dataclasses import dataclass, field
@@ -39,7 +41,9 @@ from pathlib import Path
 import yaml
 from mcap.records import Channel, Schema
 from mcap.writer import CompressionType, Writer
+from pkg_common.safe_files import LinkRefused, make_dirs, open_write, write_text
 from pkg_common.scripts import script_name
+from pkg_common.text import escaped
 
 from . import export
 from .bag_files import BagContents, read_files
@@ -227,7 +231,7 @@ def reindex(path, log=print) -> bool:
     if meta_file is not None and (changed or not meta_file.is_file() or any(
             "metadata.yaml" in w for w in s.bag.warnings)):
         rebuilt = scan(path)
-        meta_file.write_text(yaml.safe_dump(_metadata(rebuilt), sort_keys=False))
+        write_text(folder, meta_file, yaml.safe_dump(_metadata(rebuilt), sort_keys=False))
         log(f"{meta_file}: written from the files ({rebuilt.count} messages)")
         changed = True
     if not changed:
@@ -243,7 +247,8 @@ def _rewrite(contents, log) -> None:
         raise BagError(f"{original} exists already; move it away first")
     contents.path.rename(original)
     try:
-        with open(contents.path, "wb") as stream:
+        with open_write(contents.path.parent, contents.path, binary=True,
+                        exclusive=True) as stream:
             writer = Writer(stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
             writer.start(profile="ros2", library="pkg_mcap reindex")
             schema_ids = {sid: writer.register_schema(x.name, x.encoding, x.data)
@@ -286,8 +291,38 @@ def _metadata(s: Scan) -> dict:
     return metadata_document(files[0][0], topics, start or 0, end, files)
 
 
-def _csv_name(topic: str) -> str:
-    return topic.strip("/").replace("/", "_") + ".csv"
+SAFE_NAME_BYTES = 200  # a table's file name, before its suffix (file systems hold 255)
+
+
+def _short_hash(text: str) -> str:
+    return hashlib.sha1(text.encode("utf-8", "surrogateescape")).hexdigest()[:8]
+
+
+def table_names(topics) -> tuple[dict, list]:
+    """topic -> its table's file name (without suffix), and a line for each name that is not
+    the topic's plain form: a character a file name cannot hold (NUL, a control character,
+    anything but letters, digits and ``_.-``), one too long, or two topics that map to the
+    same name (``/a/b`` and ``/a_b``): each then gets its own, stated, name."""
+    names, notes = {}, []
+    for topic in topics:
+        plain = topic.strip("/").replace("/", "_")
+        safe = re.sub(r"[^A-Za-z0-9_.-]", "_", plain).lstrip(".") or "topic"
+        if len(safe.encode()) > SAFE_NAME_BYTES:
+            safe = safe[:SAFE_NAME_BYTES - 10] + "__" + _short_hash(topic)
+        if safe != plain:
+            notes.append(f"{escaped(topic)}: written as {safe} (its name is not a safe file "
+                         "name)")
+        names[topic] = safe
+    taken = defaultdict(list)
+    for topic, name in names.items():
+        taken[name.lower()].append(topic)  # a case-insensitive file system, too
+    for group in taken.values():
+        if len(group) > 1:
+            for topic in group:
+                names[topic] = f"{names[topic]}__{_short_hash(topic)}"
+            notes.append(" and ".join(escaped(t) for t in group) + " map to the same file "
+                         "name: written as " + ", ".join(names[t] for t in group))
+    return names, notes
 
 
 def export_csv(path, folder: Path, topics=None, log=print,
@@ -304,21 +339,23 @@ def export_csv(path, folder: Path, topics=None, log=print,
     for damage in bag.damage:
         log(f"left out: {damage.describe()}")
     wanted = set(topics) if topics else None
-    folder.mkdir(parents=True, exist_ok=True)
+    make_dirs(folder)
     by_topic, kinds = defaultdict(list), {}
     for topic, kind, _, message in bag.messages(topics):
         by_topic[topic].append(message)
         kinds[topic] = kind
     written = []
-    for name in sorted(by_topic):
+    chosen = [name for name in sorted(by_topic) if wanted is None or name in wanted]
+    file_names, notes = table_names(chosen)
+    for note in notes:
+        log(f"note: {note}")
+    for name in chosen:
         kind = kinds[name]
-        if wanted is not None and name not in wanted:
-            continue
         rows, resent = _first_copies(by_topic[name])
         if resent:
-            log(f"{name}: {resent} re-sent message(s) dropped (the same stamp and bytes as an "
-                "earlier one: a state the plant sent again, or the answer to it)")
-        target = folder / _csv_name(name)
+            log(f"{escaped(name)}: {resent} re-sent message(s) dropped (the same stamp and "
+                "bytes as an earlier one: a state the plant sent again, or the answer to it)")
+        target = folder / (file_names[name] + ".csv")
         if fmt == "csv" and kind == JOINT_STATE:  # the lab's own CSV form
             header, table = _joint_state_rows(name, rows)
             _write(target, header, table)
@@ -330,7 +367,8 @@ def export_csv(path, folder: Path, topics=None, log=print,
             try:
                 header, table = export.table(bag, name, keep=_keep_set(rows))
             except Exception as err:  # noqa: BLE001 (a schema the decoder cannot read)
-                log(f"skipped {name}: cannot decode {kind} from its schema ({err})")
+                log(f"skipped {escaped(name)}: cannot decode {escaped(kind)} from its schema "
+                    f"({escaped(str(err))})")
                 continue
             if fmt == "parquet":
                 target = target.with_suffix(".parquet")
@@ -347,7 +385,7 @@ def _keep_set(rows: list) -> set:
 
 
 def _write(target: Path, header: list, table: list) -> None:
-    with open(target, "w", newline="") as handle:
+    with open_write(target.parent, target, newline="") as handle:
         out = csv.writer(handle)
         out.writerow(header)
         out.writerows(table)
@@ -414,17 +452,21 @@ def main(argv=None) -> int:
     try:
         if args.command == "info":
             text = info(args.bag)
-            print(text)
+            print("\n".join(map(escaped, text.split("\n"))))  # a bag's strings are data
             if "State:             DAMAGED" in text:
                 return 1  # a script must not take a damaged bag for a good one
         elif args.command == "reindex":
-            reindex(args.bag, log=lambda m: print(m, file=sys.stderr))
+            reindex(args.bag, log=lambda m: print(escaped(m), file=sys.stderr))
         else:
             if args.csv.exists() and not args.csv.is_dir():
                 raise BagError(f"--csv {args.csv} exists and is not a folder")
-            export_csv(args.bag, args.csv, args.topics, log=lambda m: print(m, file=sys.stderr),
+            export_csv(args.bag, args.csv, args.topics,
+                       log=lambda m: print(escaped(m), file=sys.stderr),
                        skip_damaged=args.skip_damaged, fmt=args.format)
     except BagError as err:
+        print(f"error: {escaped(err)}", file=sys.stderr)
+        return 2
+    except LinkRefused as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     except OSError as err:

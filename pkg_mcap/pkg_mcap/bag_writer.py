@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import itertools
+import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +19,7 @@ import yaml
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
+from pkg_common.safe_files import open_write, replace, write_text
 
 from .msgdefs import definition_text, type_hash
 
@@ -114,6 +116,7 @@ class BagWriter:
             if (self.folder / "metadata.yaml").exists() or any(self.folder.glob("*.mcap")):
                 raise FileExistsError(f"{self.folder} already holds a bag")
             self.folder.mkdir(parents=True, exist_ok=True)
+            self.folder = Path(os.path.abspath(self.folder))  # the folder given: ours to write
         elif max_bag_size or max_bag_duration:
             raise ValueError("a bag written to a stream cannot be split")
         self.topics: dict[str, _Topic] = {}
@@ -129,7 +132,9 @@ class BagWriter:
         """Start file number len(self.files) (or ``stream``), with every topic known so far."""
         if stream is None:
             self.file_name = f"{self.folder.name}_{len(self.files)}.mcap"
-            stream = open(self.folder / self.file_name, "wb")  # noqa: SIM115 (closed later)
+            # a new file, never through a link planted in the folder (closed later)
+            stream = open_write(self.folder, self.folder / self.file_name, binary=True,
+                                exclusive=True)
         else:
             self.file_name = "stream.mcap"
         self.stream = stream
@@ -239,9 +244,9 @@ class BagWriter:
                                  self.files + current, self.custom_data)
 
     def _write_metadata(self) -> None:
-        tmp = self.folder / "metadata.yaml.tmp"
-        tmp.write_text(yaml.safe_dump(self.metadata(), sort_keys=False))
-        tmp.replace(self.folder / "metadata.yaml")
+        write_text(self.folder, self.folder / "metadata.yaml.tmp",
+                   yaml.safe_dump(self.metadata(), sort_keys=False))
+        replace(self.folder, self.folder / "metadata.yaml.tmp", self.folder / "metadata.yaml")
 
     def close(self) -> dict:
         """Finish the last MCAP file (summary, footer) and write the final metadata.yaml."""

@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from mcap_ros2.decoder import DecoderFactory
+from pkg_common.safe_files import open_write
 
 EXPAND_MAX = 32  # [elements] longer (or varying) arrays are one JSON column
 
@@ -116,7 +117,7 @@ def seconds(ns: int) -> str:
 
 
 def write_csv(path: Path, header: list, rows: list) -> None:
-    with open(path, "w", newline="") as handle:
+    with open_write(path.parent, path, newline="") as handle:
         out = csv.writer(handle)
         out.writerow(header)
         out.writerows([seconds(row[0]), *map(_text, row[1:])] for row in rows)
@@ -142,4 +143,5 @@ def write_parquet(path: Path, header: list, rows: list) -> None:
         else:
             column = pa.array([None if v is None else str(v) for v in values], pa.string())
         data[name] = column
-    pq.write_table(pa.table(data), path)
+    with open_write(path.parent, path, binary=True) as handle:
+        pq.write_table(pa.table(data), handle)

@@ -35,8 +35,8 @@ from datetime import datetime
 from pathlib import Path
 
 from pkg_common.messages import graph_qos
-from pkg_common.names import CLOCK
-from pkg_common.parameters import declare, refuse
+from pkg_common.names import CLOCK, PARAMETER_EVENTS
+from pkg_common.parameters import declare
 from pkg_common.runner import EXIT_FAILURE, EXIT_OK, batch_scheduling, run_node
 from pkg_common.validation import ParameterError
 from rclpy.clock import Clock, ClockType
@@ -122,8 +122,7 @@ class RecorderNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        v = declare(self, parameters(),
-                    lambda params: refuse("recorder parameters are fixed; restart to change"))
+        v = declare(self, parameters())  # nothing live: every one read-only
         for name in ("flush_period", "discovery_period", "drain_period"):
             if v[name] <= 0:
                 raise ParameterError(name, v[name], "must be > 0 s")
@@ -277,7 +276,8 @@ class RecorderNode(Node):
 
     def _check_publishers(self) -> None:
         for topic, sub in self.subscriptions_by_topic.items():
-            if topic in self._crowded or sub.get_publisher_count() <= self._max_publishers:
+            if topic in self._crowded or topic == PARAMETER_EVENTS or \
+                    sub.get_publisher_count() <= self._max_publishers:  # every node has one
                 continue
             self._crowded.add(topic)
             self.exit_code = EXIT_FAILURE

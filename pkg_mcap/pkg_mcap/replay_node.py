@@ -21,7 +21,7 @@ import time
 
 from pkg_common.messages import graph_qos, stamp_to_ns
 from pkg_common.names import CLOCK, JOINT_COMMANDS, JOINT_STATES
-from pkg_common.parameters import declare, refuse
+from pkg_common.parameters import declare
 from pkg_common.runner import EXIT_FAILURE, EXIT_OK, run_node, wait_acknowledged
 from pkg_common.validation import ParameterError
 from pkg_common.wire import encode_clock
@@ -68,8 +68,7 @@ class ReplayNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        v = self.values = declare(self, parameters(),
-                                  lambda p: refuse("replay parameters are fixed"))
+        v = self.values = declare(self, parameters())  # nothing live: every one read-only
         check(v)
         self.done = Future()
         self._created = time.monotonic()

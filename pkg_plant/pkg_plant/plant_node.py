@@ -22,7 +22,7 @@ from pkg_common.names import (
     JOINT_NAMES,
     JOINT_STATES,
 )
-from pkg_common.parameters import accept, declare, refuse
+from pkg_common.parameters import declare
 from pkg_common.runner import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -31,7 +31,6 @@ from pkg_common.runner import (
     wait_acknowledged,
 )
 from pkg_common.sources import SingleSource
-from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, all_finite, encode_clock
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
@@ -70,11 +69,12 @@ def parameters() -> dict:
 
 class PlantNode(Node):
     NODE_NAME = "plant"
-    LIVE = ("effort_limit", "command_timeout", "resend_period")  # changeable while running
+    # Nothing live: the plant's parameters are the experiment's physics, its timing and its
+    # paths; every one is read-only, so no participant in the domain can change them.
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = declare(self, parameters(), self._on_set_parameters)
+        self._values = declare(self, parameters())
         settings, config, initial = configure(self._values)
         if settings.fifo_priority:
             apply_fifo_priority(self, settings.fifo_priority)
@@ -117,22 +117,6 @@ class PlantNode(Node):
     @property
     def settings(self):
         return self.plant.settings
-
-    def _on_set_parameters(self, params):
-        changed = dict(self._values)
-        for param in params:
-            if param.name not in self.LIVE and param.value != self._values.get(param.name):
-                return refuse(f"'{param.name}' is fixed for the run; allowed live: "
-                              + ", ".join(self.LIVE))
-            changed[param.name] = param.value
-        try:
-            settings, _, _ = configure(changed)
-        except ParameterError as err:
-            return refuse(str(err))
-        self._values, self.plant.settings = changed, settings
-        for watch in self.plant.watches.values():
-            watch.timeout_ns = round(settings.input_timeout * 1e9)
-        return accept()
 
     # ---- inputs -------------------------------------------------------------------------
     def _refuse(self, topic: str, reason: str) -> None:

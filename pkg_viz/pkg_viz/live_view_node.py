@@ -19,7 +19,7 @@ import threading
 import foxglove
 from foxglove.websocket import Capability
 from pkg_common.names import GRAPH_TOPICS
-from pkg_common.parameters import declare, refuse
+from pkg_common.parameters import declare
 from pkg_common.runner import idle_scheduling, run_node
 from pkg_common.validation import ParameterError, require_bool, require_range
 from pkg_controllers.trajectory import NominalTrajectory
@@ -95,8 +95,7 @@ class LiveViewNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
-        self._values = configure(declare(self, defaults(), lambda _: refuse(
-            "live_view's parameters are read at start-up; restart it to change them")))
+        self._values = configure(declare(self, defaults()))  # nothing live: all read-only
         v = self._values
         self.bridge = LiveBridge(PlantParams(L1=v["L1"], L2=v["L2"]), v["scene_rate"],
                                  v["forward_rate"], trajectory(v))

@@ -1,0 +1,111 @@
+"""Writing only inside the folder given, never through a symbolic link. No rclpy.
+
+Everything the lab writes (bags, ``metadata.yaml``, status and provenance files, exports, the
+analysis) goes through here: the path must lie inside ``folder`` (no ``..``), no component
+between ``folder`` and the file may be a symbolic link, and the file itself is opened with
+``O_NOFOLLOW``, so a link planted where a file should be is refused, never written through
+(``/tmp`` and shared folders need not protect links: ``protected_symlinks=0`` here). The
+folder the user named is theirs to choose; a link inside it is data, not an instruction.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import stat
+from pathlib import Path
+
+
+class LinkRefused(OSError):
+    """A write that would go through a symbolic link or out of its folder."""
+
+    def __init__(self, message: str):
+        super().__init__(errno.ELOOP, message)
+        self.message = message
+
+    def __str__(self) -> str:
+        return self.message
+
+
+def _check_dirs(folder: Path, relative: Path, create: bool) -> None:
+    """Every directory from ``folder`` down to the file's own is a real one (made when
+    ``create``)."""
+    current = folder
+    for part in relative.parts[:-1]:
+        current = current / part
+        try:
+            mode = os.lstat(current).st_mode
+        except FileNotFoundError:
+            if not create:
+                return
+            os.mkdir(current)
+            continue
+        if stat.S_ISLNK(mode):
+            raise LinkRefused(f"{current} is a symbolic link; refusing to write through it")
+        if not stat.S_ISDIR(mode):
+            raise NotADirectoryError(errno.ENOTDIR, f"{current} is not a folder")
+
+
+def target(folder, path, create_dirs: bool = True) -> Path:
+    """``path`` (as any path: absolute, or from the working folder) checked for a write
+    inside ``folder``, its folders made when asked."""
+    folder = Path(os.path.abspath(folder))
+    full = Path(os.path.abspath(path))
+    try:
+        relative = full.relative_to(folder)
+    except ValueError:
+        raise LinkRefused(f"{path} is outside {folder}; refusing to write there") from None
+    if not relative.parts:
+        raise IsADirectoryError(errno.EISDIR, f"{path} is the folder itself")
+    _check_dirs(folder, relative, create_dirs)
+    return full
+
+
+def open_write(folder, path, binary: bool = False, exclusive: bool = False, **kwargs):
+    """``path`` (inside ``folder``) opened for writing, truncated; a link there is refused."""
+    where = target(folder, path)
+    flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
+    flags |= os.O_EXCL if exclusive else os.O_TRUNC
+    try:
+        fd = os.open(where, flags, 0o644)
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise LinkRefused(f"{where} is a symbolic link; refusing to write through "
+                              "it") from None
+        raise
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise LinkRefused(f"{where} is not a regular file; refusing to write to it")
+    return os.fdopen(fd, "wb" if binary else "w", **kwargs)
+
+
+def write_text(folder, path, text: str) -> Path:
+    with open_write(folder, path) as handle:
+        handle.write(text)
+    return target(folder, path, create_dirs=False)
+
+
+def write_bytes(folder, path, data: bytes) -> Path:
+    with open_write(folder, path, binary=True) as handle:
+        handle.write(data)
+    return target(folder, path, create_dirs=False)
+
+
+def make_dirs(folder, path=".") -> Path:
+    """``folder/path`` and its parents, none of them through a link."""
+    os.makedirs(folder, exist_ok=True)  # the folder given (the user's to name)
+    return target(folder, Path(folder) / path / "_", create_dirs=True).parent
+
+
+def replace(folder, temporary, path) -> None:
+    """``os.replace`` of a file written beside ``path``: a link at ``path`` is replaced by
+    the file, never written through."""
+    os.replace(target(folder, temporary, False), target(folder, path, False))
+
+
+def save_figure(fig, path, **kwargs) -> Path:
+    """``fig.savefig`` into ``path`` (opened here: a link there is refused)."""
+    path = Path(path)
+    with open_write(path.parent, path, binary=True) as handle:
+        fig.savefig(handle, format=path.suffix.lstrip(".") or "png", **kwargs)
+    return path
