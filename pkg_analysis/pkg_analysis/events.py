@@ -27,6 +27,23 @@ class Switch:
 
 
 @dataclass(frozen=True)
+class LiveChange:
+    t: float  # [s] the state it took effect at
+    values: dict  # name -> the value it took
+
+
+def live_changes(bag) -> list[LiveChange]:
+    """Every live parameter change the controller recorded (/controller/live_changes)."""
+    from pkg_common.names import LIVE_CHANGES
+    from pkg_mcap.live_changes import read_live_changes
+
+    series = bag.topics.get(LIVE_CHANGES)
+    if series is None or not len(series):
+        return []
+    return [LiveChange(stamp / 1e9, values) for stamp, values in read_live_changes(bag.path)]
+
+
+@dataclass(frozen=True)
 class Outage:
     topic: str
     start: float  # [s] sim time when the silence began to count as an outage

@@ -27,13 +27,23 @@ TINY = 1e-12  # |e| below this is drawn at it (log axis)
 
 
 def _mark(ax, run, settle_start: float | None) -> None:
-    """The settled window, law switches and outages on a time axis."""
+    """The settled window, live changes (law switches named by the law) and outages on a
+    time axis."""
     if settle_start is not None and len(run.t):
         ax.axvspan(settle_start, run.t[-1], color="tab:olive", alpha=0.08, lw=0)
     for switch in run.switches:
         ax.axvline(switch.t, color="tab:red", lw=0.9, ls="--")
         ax.annotate(f"→ {switch.after}", (switch.t, 1.0), xycoords=("data", "axes fraction"),
                     xytext=(2, -10), textcoords="offset points", fontsize=7, color="tab:red")
+    switched = {round(s.t, 6) for s in run.switches}
+    for change in run.changes:  # gains, and switches the internals do not show
+        values = {k: v for k, v in change.values.items() if k != "law"} \
+            if round(change.t, 6) in switched else change.values
+        if values:
+            ax.axvline(change.t, color="tab:purple", lw=0.8, ls=":")
+            ax.annotate(", ".join(f"{k} = {v}" for k, v in values.items()), (change.t, 1.0),
+                        xycoords=("data", "axes fraction"), xytext=(2, -20),
+                        textcoords="offset points", fontsize=7, color="tab:purple")
     for outage in run.outages:
         end = outage.end if outage.end is not None else run.t[-1]
         ax.axvspan(outage.start, end, color="tab:red", alpha=0.15, lw=0)

@@ -8,7 +8,7 @@ import numpy as np
 from pkg_common.names import JOINT_NAMES
 from pkg_mcap.reader import Bag
 
-from .events import law_switches, outages
+from .events import law_switches, live_changes, outages
 
 
 @dataclass
@@ -28,6 +28,7 @@ class RunData:
     truncated: bool = False
     nominal_source: str = "/controller/reference"  # where q^N comes from
     switches: list = field(default_factory=list)  # events.Switch: law switches
+    changes: list = field(default_factory=list)  # events.LiveChange: every live change
     outages: list = field(default_factory=list)  # events.Outage: from the plant's log
     provenance: dict = field(default_factory=dict)  # the bag's custom_data: how it was made
 
@@ -96,4 +97,5 @@ def run_data(bag: Bag, name: str | None = None) -> RunData:
         bristle_state=_aligned(stamps, get("/plant/friction"), "position", JOINT_NAMES),
         disturbance=_aligned(stamps, get("/disturbance"), "effort", JOINT_NAMES, fill=0.0),
         internals=internals, law=law, truncated=bag.truncated, switches=switches,
+        changes=live_changes(bag),
         outages=outages(bag.path if bag.path.is_dir() else bag.path.parent))

@@ -1,5 +1,5 @@
 """A run repeated from its bag: the live changes it recorded, and whether the repeat is the
-same run. No rclpy at import (its deserializer is loaded when a bag has changes).
+same run. No rclpy.
 
 The controller publishes each live change on ``/controller/live_changes`` with the stamp of
 the state it took effect at; the repeat hands them back as ``repeat_changes``, and in lockstep
@@ -11,44 +11,23 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pkg_common.names import JOINT_COMMANDS, JOINT_STATES, LIVE_CHANGES
+from pkg_common.names import JOINT_COMMANDS, JOINT_STATES
+from pkg_common.text import escaped
 
 from .checks import ExperimentError
 
 COMPARED = (JOINT_STATES, JOINT_COMMANDS)
 
 
-def _python(value):
-    from rclpy.parameter import parameter_value_to_python
-
-    value = parameter_value_to_python(value)
-    return list(value) if not isinstance(value, (str, bytes, bool, int, float)) else value
-
-
 def recorded_changes(bag: Path) -> list[tuple[int, dict]]:
     """[(stamp_ns, {name: value})] of the bag's ``/controller/live_changes``, in order."""
-    from pkg_mcap.reader import BagError, read_raw
+    from pkg_mcap.bag_files import BagError
+    from pkg_mcap.live_changes import read_live_changes
 
     try:
-        messages, _ = read_raw(bag, [LIVE_CHANGES])
+        return read_live_changes(bag)
     except BagError as err:
-        raise ExperimentError("experiment", f"--from-bag {bag}: {err}") from None
-    if not messages:
-        return []
-    from rcl_interfaces.msg import ParameterEvent
-    from rclpy.serialization import deserialize_message
-
-    changes = []
-    for message in messages:
-        try:
-            event = deserialize_message(message.data, ParameterEvent)
-            values = {p.name: _python(p.value) for p in event.changed_parameters}
-        except Exception as err:  # noqa: BLE001 - a bag's bytes are data: one line, no trace
-            raise ExperimentError("experiment", f"--from-bag {bag}: a {LIVE_CHANGES} message "
-                                  f"cannot be read ({type(err).__name__})") from None
-        if values:
-            changes.append((event.stamp.sec * 1_000_000_000 + event.stamp.nanosec, values))
-    return changes
+        raise ExperimentError("experiment", f"--from-bag {bag}: {escaped(err)}") from None
 
 
 def compare_repeat(original: Path, out: Path, bag, sync: str, same_run: bool) -> list:

@@ -17,7 +17,7 @@ from __future__ import annotations
 import difflib
 from typing import Callable, Iterable
 
-from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -51,6 +51,9 @@ def declare(node: Node, defaults: dict,
         node.declare_parameter(name, values[name], ParameterDescriptor(
             dynamic_typing=True, read_only=name not in live), ignore_override=True)
     _warn_unknown(node, defaults)
+    # rclpy's own: a stranger switching the node's clock to /clock mid-run is no less a change
+    node.set_descriptor("use_sim_time", ParameterDescriptor(
+        name="use_sim_time", type=ParameterType.PARAMETER_BOOL, read_only=True))
 
     def pre_set(params: list) -> list:
         out = []

@@ -57,6 +57,8 @@ def target(folder, path, create_dirs: bool = True) -> Path:
         raise LinkRefused(f"{path} is outside {folder}; refusing to write there") from None
     if not relative.parts:
         raise IsADirectoryError(errno.EISDIR, f"{path} is the folder itself")
+    if create_dirs:
+        os.makedirs(folder, exist_ok=True)  # the folder given (the user's to name)
     _check_dirs(folder, relative, create_dirs)
     return full
 
@@ -93,7 +95,6 @@ def write_bytes(folder, path, data: bytes) -> Path:
 
 def make_dirs(folder, path=".") -> Path:
     """``folder/path`` and its parents, none of them through a link."""
-    os.makedirs(folder, exist_ok=True)  # the folder given (the user's to name)
     return target(folder, Path(folder) / path / "_", create_dirs=True).parent
 
 
