@@ -12,6 +12,7 @@
   <exec_depend>pkg_disturbance</exec_depend>
   <exec_depend>pkg_mcap</exec_depend>
   <exec_depend>pkg_plant</exec_depend>
+  <exec_depend>pkg_viz</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>

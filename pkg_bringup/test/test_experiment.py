@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pkg_common.domains import private_domain
-from pkg_common.names import DISTURBANCE, GRAPH_TOPICS
+from pkg_common.names import DISTURBANCE, GRAPH_TOPICS, LIVE_CHANGES, PARAMETER_EVENTS
 from pkg_controllers.closed_loop import run_closed_loop
 from pkg_controllers.laws import ControllerConfig, make_law
 from pkg_disturbance.profiles import DisturbanceConfig, make_profile
@@ -155,7 +155,9 @@ def test_a_lockstep_run_without_disturbance_records_every_message(tmp_path):
                       "--out", tmp_path / "run")
     assert proc.returncode == 0, proc.stderr
     counts = read_bag(tmp_path / "run").counts()
-    assert counts == {topic: 5000 for topic in GRAPH_TOPICS if topic != DISTURBANCE}
+    assert counts.pop(LIVE_CHANGES) == 0 and PARAMETER_EVENTS in counts  # recorded, too
+    assert {t: c for t, c in counts.items() if t != PARAMETER_EVENTS} == {
+        topic: 5000 for topic in GRAPH_TOPICS if topic != DISTURBANCE}
     for log in (tmp_path / "run" / "logs").glob("*.log"):  # the lab's Fast DDS profile read
         assert "XMLPARSER" not in log.read_text(), log
 
@@ -197,8 +199,9 @@ def test_a_recorder_stalled_for_a_second_loses_nothing(tmp_path):
         out, ["--scenario", "friction_disturbance", "--law", "fpt_svd", "--duration", "10"],
         lambda: threading.Event().wait(1.0))  # the stall under test, not a synchronisation
     assert code == 0, stderr
-    assert read_bag(out).counts() == {topic: 10001 if topic == DISTURBANCE else 10000
-                                      for topic in GRAPH_TOPICS}
+    counts = read_bag(out).counts()
+    assert {t: c for t, c in counts.items() if t in GRAPH_TOPICS} == {
+        topic: 10001 if topic == DISTURBANCE else 10000 for topic in GRAPH_TOPICS}
 
 
 def test_messages_the_recorder_never_acknowledged_fail_the_run(tmp_path):

@@ -40,22 +40,19 @@ def test_every_thread_at_the_priority_given_or_the_default(ros_domain, node, arg
     assert policies == {expected}
 
 
-def test_controller_priority_changes_live(ros_domain):
+def test_no_participant_changes_a_running_nodes_priority(ros_domain):
+    """The scheduling is the command line's: a set from another process (as any participant
+    in the domain could make) is refused by rcl, and the threads keep their priority."""
     proc = start_module(MODULES["controller"], "-p", "fifo_priority:=20")
     try:
         policies_once_up(proc, "controller: law=")
-        for value, expected in (("0", (os.SCHED_OTHER, 0)), ("40", (os.SCHED_FIFO, 40))):
-            done = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
-                                   "controller", f"fifo_priority:={value}"],
-                                  capture_output=True, text=True, timeout=60)
-            assert done.returncode == 0, done.stderr + "controller:\n" + "".join(proc.lines)
-            wait_until(lambda want=expected: thread_policies(proc.pid) == {want}, 10,
-                       f"threads at {expected}")
-        refused = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
-                                  "controller", "fifo_priority:=100"],
-                                 capture_output=True, text=True, timeout=60)
-        assert refused.returncode == 1 and "fifo_priority" in refused.stderr + refused.stdout
-        assert thread_policies(proc.pid) == {(os.SCHED_FIFO, 40)}
+        for value in ("0", "99"):
+            refused = subprocess.run([sys.executable, "-m", "pkg_common.param_client",
+                                      "controller", f"fifo_priority:={value}"],
+                                     capture_output=True, text=True, timeout=60)
+            assert refused.returncode == 1, refused.stderr
+            assert "fifo_priority" in refused.stderr and "read-only" in refused.stderr
+            assert thread_policies(proc.pid) == {(os.SCHED_FIFO, 20)}
     finally:
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=30)

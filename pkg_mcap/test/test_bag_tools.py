@@ -165,7 +165,8 @@ def test_foxglove_reads_every_message_of_a_graph_bag(graph_bag):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     result = json.loads(proc.stdout)
-    assert result["counts"] == read_bag(graph_bag).counts()
+    # Foxglove counts messages: a topic with none (no live change) is not in its counts
+    assert result["counts"] == {t: c for t, c in read_bag(graph_bag).counts().items() if c}
     assert result["firstPosition"] == [0.6, -0.4, 0.0]
 
 

@@ -305,7 +305,8 @@ def test_a_split_recording_is_whole_to_rosbag2s_readers_and_foxgloves(ros_contex
         counts = {}
         for connection, _, _ in reader.messages():
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
-    assert counts == read_bag(folder).counts()
+    # the other readers count messages, so a topic with none (no live change) is not theirs
+    assert counts == {t: c for t, c in read_bag(folder).counts().items() if c}
     node = shutil.which("node")
     fox = Path(__file__).resolve().parents[2] / "tests" / "foxglove" / "check_bag.js"
     total = {}

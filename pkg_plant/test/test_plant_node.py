@@ -122,14 +122,15 @@ def test_lockstep_refuses_bad_commands_and_keeps_waiting(ros_context, case):
         wait_until(lambda: node.plant.step == 1, 10, "a step with the valid command")
 
 
-def test_live_parameter_changes_are_validated(ros_context):
+def test_every_parameter_is_read_only_while_it_runs(ros_context):
+    """The plant's parameters are the experiment's physics, timing and paths: none is live
+    (tests/test_live_parameters.py sets them from another process)."""
     node = plant(ros_context, duration=0.01)
-    result = node.set_parameters([Parameter("effort_limit", value=-1.0)])[0]
-    assert not result.successful and "effort_limit" in result.reason
-    result = node.set_parameters([Parameter("model", value="lagrangian")])[0]
-    assert not result.successful and "fixed for the run" in result.reason
-    assert node.set_parameters([Parameter("effort_limit", value=50.0)])[0].successful
-    assert node.settings.effort_limit == 50.0
+    for name, value in (("effort_limit", 50.0), ("model", "lagrangian"),
+                        ("status_file", "/tmp/elsewhere.json"), ("use_sim_time", True)):
+        result = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and "read-only" in result.reason, name
+    assert node.settings.effort_limit == 1e5
     node.destroy_node()
 
 
