@@ -92,6 +92,8 @@ def test_a_live_switch_and_gain_change_repeat_bit_for_bit(tmp_path):
     finally:
         run.kill()
     assert run.returncode == 0, stderr
+    assert "experiment: ok" in stderr, stderr  # rclpy's /parameter_events recorded, too:
+    assert len(messages(out, ["/parameter_events"])) >= 2  # many publishers, no loss claimed
     changes = recorded_changes(out)
     assert [list(c) for _, c in changes] == [["law"], ["slotine_li.kd"]]
     assert 0 < changes[0][0] < changes[1][0] < 30e9

@@ -82,6 +82,7 @@ class ControllerNode(Node):
         self.config = configure(self._values)
         self._schedule = parse_schedule(self._values["repeat_changes"], live_parameters())
         self._unstamped: list[dict] = []  # accepted changes, before the state they act at
+        self._notes: list[tuple[str, str]] = []  # (level, line): logged off the 1 kHz path
         if self._values["fifo_priority"]:
             apply_fifo_priority(self, self._values["fifo_priority"])
         self.refused = 0
@@ -144,14 +145,26 @@ class ControllerNode(Node):
             event.changed_parameters = [Parameter(name, value=value).to_parameter_msg()
                                         for name, value in changes.items()]
             self.pub_changes.publish(event)
-            self.get_logger().info(
+            self._notes.append(("info", (
                 "controller: live change " + ", ".join(f"{n} = {v!r}" for n, v in changes.items())
-                + f" takes effect at the state of t={stamp / 1e9:.3f} s (stamp {stamp} ns)")
+                + f" takes effect at the state of t={stamp / 1e9:.3f} s (stamp {stamp} ns)")))
         self._unstamped.clear()
 
     def _poll_sources(self) -> None:
         for line in self.source.poll():
             self.get_logger().error(f"controller: {line}")
+        self._log_notes()
+
+    def _log_notes(self) -> None:
+        """The state callback's lines, logged here (every 0.1 s): an rclpy log line costs
+        0.3-0.7 ms, and two of them in the state callback at a law switch made a realtime
+        plant hold its command for 4-6 ms."""
+        notes, self._notes = self._notes, []
+        for level, message in notes:
+            if level == "info":  # a switch, a live change: each said once
+                self.get_logger().info(message)
+            else:  # what may come every state (a law out of its region): once a second
+                getattr(self.get_logger(), level)(message, throttle_duration_sec=1.0)
 
     def _fail(self, message: str) -> None:
         if not self.done.done():
@@ -187,10 +200,10 @@ class ControllerNode(Node):
         if answer.repeated:  # the plant re-sent a state: answer it again, as is
             self.pub_command.publish(self._command_bytes)
             return
-        for level, message in answer.notes:
-            getattr(self.get_logger(), level)(message, throttle_duration_sec=1.0)
         self._command_bytes = COMMAND_WIRE.encode(stamp, (), (), answer.effort)
         self.pub_command.publish(self._command_bytes)  # first: the plant is waiting for it
+        if answer.notes:
+            self._notes.extend(answer.notes)
         if self._unstamped:
             self._stamp_changes(stamp)
         out = answer.output
@@ -205,6 +218,7 @@ class ControllerNode(Node):
         self.pub_internals.publish(wire.encode(stamp, (1.0, *out.internals.values())))
 
     def shutdown_hook(self) -> None:
+        self._log_notes()
         wait_acknowledged(self, (self.pub_command, self.pub_reference, self.pub_internals,
                                  self.pub_changes))
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "

@@ -91,8 +91,10 @@ class LawRunner:
             if applied is not None and self._observe is not None:
                 self._observe(applied)
         out = self.law.update(t, dt, q, qd)
-        if self._blend is not None:
-            out = self._blended(out, stamp_ns, t, dt, q, qd, applied)
+        if self._blend is not None:  # the old law goes on as if there were no switch
+            gap = (stamp_ns - last.stamp_ns) / 1e9 if last is not None and \
+                stamp_ns > last.stamp_ns else dt
+            out = self._blended(out, stamp_ns, t, gap, q, qd, applied)
         self._last_qd = qd
         if all(map(math.isfinite, out.effort)):  # checked first: clipping turns NaN into -limit
             effort, _ = saturate(out.effort, self.effort_limit)
@@ -121,13 +123,17 @@ class LawRunner:
                            round(self.switch_blend * 1e9))
 
     def _blended(self, out: LawOutput, stamp_ns: int, t: float, dt: float, q, qd, applied):
-        """(1 - w) the old law's command + w the new one's, w = elapsed / switch_blend."""
+        """(1 - w) the old law's command + w the new one's, w = elapsed / switch_blend. The
+        old law runs on as if there were no switch: the stamps' own dt and the applied drive
+        from the switch's state on (the new law restarts there with nominal_dt). At the switch
+        it once got nominal_dt and no applied drive: in realtime, after a missed state, its
+        command then stepped by 1.2-5 N·m against 0.14-0.33 N·m before."""
         old, observe, start, length = self._blend
         weight = (stamp_ns - start) / length
         if not 0 <= weight < 1:
             self._blend = None
             return out
-        if applied is not None and observe is not None and stamp_ns > start:
+        if applied is not None and observe is not None:
             observe(applied)
         before = old.update(t, dt, q, qd).effort
         if not all(map(math.isfinite, before)):

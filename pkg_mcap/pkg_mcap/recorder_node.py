@@ -198,6 +198,8 @@ class RecorderNode(Node):
             self._reader.remove_waitable(handler)
             self.add_waitable(handler)
         self.sequences[topic] = SequenceCheck()
+        if topic == PARAMETER_EVENTS:  # every node publishes there, volatile: not checked
+            self.sequences[topic].several = True
         self.subscriptions_by_topic[topic] = sub
 
     def _on_lost(self, topic: str, info) -> None:
