@@ -262,3 +262,40 @@ def test_export_writes_one_table_per_topic_whatever_the_names(tmp_path):
     assert "Traceback" not in done.stderr
     firsts = sorted(f.read_text().splitlines()[1].split(",")[1] for f in files)
     assert firsts == ["0.0", "1.0", "2.0", "3.0"]  # each topic's own values, none lost
+
+
+def test_a_realtime_repeat_of_live_changes_says_it_is_not_exact(tmp_path):
+    """A bag with a recorded live change (made here by the schedule, as a repeat makes it),
+    repeated in realtime: --from-bag says in one line that the change is not made at exactly
+    its step, and the verdict names it (unless the run failed on a machine that did not keep
+    real time, which the verdict then says)."""
+    import json
+
+    out = tmp_path / "scheduled"
+    done = script("run_experiment.sh", "--scenario", "friction", "--law", "fpt_svd",
+                  "--duration", 0.5, "--out", out, "--param",
+                  "controller:repeat_changes:='[[200000000,{\"law\":\"slotine_li\"}]]'")
+    assert done.returncode == 0, done.stderr
+    assert recorded_changes(out) == [(200_000_000, {"law": "slotine_li"})]
+    bag = with_custom_data(out, tmp_path, lambda c: c | {"sync": "realtime"})
+    provenance = json.loads((out / "logs" / "provenance.json").read_text())
+    assert "repeat_changes" in provenance["parameters.controller"]  # recorded, not repeated:
+    again = script("run_experiment.sh", "--from-bag", bag, "--out", tmp_path / "again")
+    assert "1 live change(s) made again at their recorded steps: t=0.200 s law = " \
+           "'slotine_li'; in realtime each at the first state at or after its stamp, so not " \
+           "repeated exactly" in again.stderr, again.stderr
+    verdict = [line for line in again.stderr.splitlines()
+               if line.startswith(("experiment: ok", "experiment: degraded",
+                                   "experiment: failed"))]
+    assert len(verdict) == 1 and not verdict[0].startswith("experiment: ok"), again.stderr
+    if again.returncode == 0:
+        assert "live change(s) were not made at exactly their recorded steps" in verdict[0]
+    else:
+        assert "did not keep real time" in again.stderr, again.stderr
+    assert "Traceback" not in again.stderr
+
+
+def test_from_bag_of_nothing_says_no_such_bag(tmp_path):
+    done = script("run_experiment.sh", "--from-bag", tmp_path / "nope")
+    assert done.returncode == 2 and "no such bag" in done.stderr
+    assert "does not say how it was made" not in done.stderr
