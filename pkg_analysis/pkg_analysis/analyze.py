@@ -48,7 +48,7 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
                         f"{sum(bag.counts().values())} messages before the cut")
     if "/joint_states" not in bag.topics or not len(bag["/joint_states"]):
         raise BagError(f"{path}: no /joint_states messages to analyse")
-    name = Path(path).name.removesuffix(".mcap")
+    name = Path(path).stem if Path(path).suffix in (".mcap", ".db3") else Path(path).name
     run = run_data(bag, name)
     if run.nominal_source != "/controller/reference":
         warnings.append(f"warning: {path} has no /controller/reference; the tracking error is "

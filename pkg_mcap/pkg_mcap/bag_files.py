@@ -15,9 +15,10 @@ from pathlib import Path
 
 import yaml
 
-from .mcap_file import McapContents, McapError, read_mcap
+from .mcap_file import McapError, read_mcap
+from .sqlite_file import is_sqlite, read_db3
 
-_NUMBERED = re.compile(r"(.*)_(\d+)\.mcap$")
+_NUMBERED = re.compile(r"(.*)_(\d+)\.(mcap|db3)$")
 
 
 class BagError(Exception):
@@ -72,7 +73,7 @@ def bag_files(path) -> tuple[list[Path], dict, list[str]]:
     path = Path(path)
     if not path.exists():
         raise BagError(f"{path}: no such file or folder")
-    if path.is_file():
+    if path.is_file():  # one storage file, .mcap or .db3, as `ros2 bag info` takes it
         return [path], {}, []
     meta, warnings = {}, []
     meta_file = path / "metadata.yaml"
@@ -84,9 +85,7 @@ def bag_files(path) -> tuple[list[Path], dict, list[str]]:
                             "folder's .mcap files instead")
         info = meta.get("rosbag2_bagfile_information", {}) if isinstance(meta, dict) else {}
         storage = info.get("storage_identifier") if isinstance(info, dict) else None
-        if storage == "sqlite3":
-            return [path], meta, warnings  # read through rosbags (read_files)
-        if storage and storage != "mcap":
+        if storage and storage not in ("mcap", "sqlite3"):
             raise BagError(f"{path}: a {storage} bag; this tool reads MCAP and SQLite3 bags")
         listed = _listed(path, meta)
         if listed is not None:
@@ -97,28 +96,30 @@ def bag_files(path) -> tuple[list[Path], dict, list[str]]:
             return listed, meta, warnings
         if meta:
             warnings.append(f"{meta_file} lists no files; reading the folder's .mcap files")
-    numbered = sorted(((int(m.group(2)), p) for p in path.glob("*.mcap")
-                       if (m := _NUMBERED.match(p.name))), key=lambda item: item[0])
-    files = [p for _, p in numbered] or sorted(path.glob("*.mcap"))
+    files = _numbered(path, "*.mcap") or _numbered(path, "*.db3")
     if not files:
-        raise BagError(f"{path}: a folder with no .mcap file")
+        raise BagError(f"{path}: a folder with no .mcap or .db3 file")
     if not meta_file.is_file():
-        warnings.append(f"{path} has no metadata.yaml: reading its {len(files)} .mcap file(s) "
-                        "in numeric order (" + ", ".join(p.name for p in files) + ")")
+        warnings.append(f"{path} has no metadata.yaml: reading its {len(files)} "
+                        f"{files[0].suffix} file(s) in numeric order ("
+                        + ", ".join(p.name for p in files) + ")")
     return files, meta, warnings
+
+
+def _numbered(folder: Path, pattern: str) -> list[Path]:
+    """The folder's storage files of ``pattern``, rosbag2's numbered ones in numeric order."""
+    numbered = sorted(((int(m.group(2)), p) for p in folder.glob(pattern)
+                       if (m := _NUMBERED.match(p.name))), key=lambda item: item[0])
+    return [p for _, p in numbered] or sorted(folder.glob(pattern))
 
 
 def read_files(path) -> BagContents:
     """Every file of the bag at ``path``, read and checked; raises BagError."""
     files, meta, warnings = bag_files(path)
-    if files and files[0].is_dir():  # a SQLite3 bag
-        bag = BagContents(Path(path), [_read_sqlite(files[0])], meta, warnings)
-        _check_metadata(bag)
-        return bag
     contents = []
     for file in files:
         try:
-            contents.append(read_mcap(file))
+            contents.append(read_db3(file) if is_sqlite(file) else read_mcap(file))
         except McapError as err:
             raise BagError(str(err)) from None
         except OSError as err:
@@ -161,39 +162,6 @@ def _check_metadata(bag: BagContents) -> None:
     if wrong:
         bag.warnings.append(f"{bag.path / 'metadata.yaml'} does not match the files ("
                             + "; ".join(wrong) + "); scripts/bag.sh reindex rewrites it")
-
-
-def _read_sqlite(folder: Path) -> McapContents:
-    """A SQLite3 bag (rosbag2's other storage) as the records an MCAP file would hold, read
-    with rosbags: the schemas are the definitions the bag stores, the messages its CDR bytes.
-    (SQLite has no chunk CRCs: only what rosbags refuses is found damaged.)"""
-    from mcap.records import Channel, Schema
-    from rosbags.rosbag2 import Reader, ReaderError
-
-    db_files = sorted(folder.glob("*.db3"))
-    out = McapContents(db_files[0] if db_files else folder,
-                       sum(p.stat().st_size for p in db_files))
-    try:
-        with Reader(folder) as reader:
-            for connection in reader.connections:
-                definition = getattr(connection.msgdef, "data", "") or ""
-                out.schemas[connection.id] = Schema(
-                    id=connection.id, name=connection.msgtype, encoding="ros2msg",
-                    data=definition.encode())
-                qos = getattr(connection.ext, "offered_qos_profiles", "") or ""
-                out.channels[connection.id] = Channel(
-                    id=connection.id, schema_id=connection.id, topic=connection.topic,
-                    message_encoding=getattr(connection.ext, "serialization_format", "cdr"),
-                    metadata={"offered_qos_profiles": qos if isinstance(qos, str) else ""})
-            sequence = 0
-            for connection, timestamp, data in reader.messages():
-                out.messages.append((connection.id, timestamp, bytes(data), timestamp,
-                                     sequence))
-                sequence += 1
-    except (ReaderError, OSError) as err:
-        raise BagError(f"{folder}: cannot read this SQLite3 bag ({err})") from None
-    out.footer = True  # a closed database is whole
-    return out
 
 
 def custom_data(path) -> dict:

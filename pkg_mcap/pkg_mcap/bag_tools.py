@@ -107,16 +107,22 @@ def scan(path) -> Scan:
     return out
 
 
-# rmw's enum values, which older rosbag2 versions wrote instead of names
+# rmw's enum values (rmw/types.h, Jazzy: best_available 4 for reliability and durability),
+# which rosbag2 writes in metadata.yaml; later versions write the names themselves. rosbag2
+# records the QoS that discovery reports, which carries no history: it writes 3 (unknown).
 _QOS_NAMES = {"reliability": {0: "system_default", 1: "reliable", 2: "best_effort",
-                              3: "unknown"},
+                              3: "unknown", 4: "best_available"},
               "durability": {0: "system_default", 1: "transient_local", 2: "volatile",
-                             3: "unknown"},
+                             3: "unknown", 4: "best_available"},
               "history": {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}}
 
 
 def _qos_name(policy: str, value) -> str:
-    return _QOS_NAMES[policy].get(value, str(value)) if isinstance(value, int) else str(value)
+    if isinstance(value, bool) or not isinstance(value, (int, str)):
+        return "?"
+    if isinstance(value, str):
+        return value.lower()
+    return _QOS_NAMES[policy].get(value, f"{policy} {value} (not an rmw value)")
 
 
 def _qos_text(channel: Channel) -> str:
@@ -127,10 +133,13 @@ def _qos_text(channel: Channel) -> str:
     if not isinstance(profiles, list):
         return "?"
     # discovery does not carry the history depth: rosbag2 records 0 then, so do we
+    def history(p: dict) -> str:
+        name = _qos_name("history", p.get("history"))
+        name = "history unknown" if name == "unknown" else name
+        return name + (f" (depth {p['depth']})" if p.get("depth") else "")
+
     return "; ".join(", ".join(_qos_name(k, p.get(k)) for k in ("reliability", "durability"))
-                     + f", {_qos_name('history', p.get('history'))}"
-                     + (f" {p.get('depth')}" if p.get("depth") else "")
-                     for p in profiles if isinstance(p, dict)) or "?"
+                     + f", {history(p)}" for p in profiles if isinstance(p, dict)) or "?"
 
 
 def _has_header(schema: Schema | None) -> bool:
@@ -191,6 +200,14 @@ def info(path) -> str:
              f"End (stamps):      {_time(max(published) if published else None)}",
              f"Messages:          {s.count}",
              f"State:             {state_text}"]
+    attachments = [a for c in bag.files for a in getattr(c, "attachments", ())]
+    metadata = [m for c in bag.files for m in getattr(c, "metadata", ())]
+    lines.append(f"Attachments:       {len(attachments)}")
+    lines += [f"  Attachment: {a.name} | Media type: {a.media_type} | Size: {_size(len(a.data))}"
+              f" | Log time: {_time(a.log_time)}" for a in attachments]
+    lines.append(f"Metadata records:  {len(metadata)}")
+    lines += [f"  Metadata: {m.name} | Keys: {', '.join(sorted(m.metadata)) or '–'}"
+              for m in metadata]
     lines += [f"  damaged: {d.describe()}" for d in bag.damage]
     lines += [f"Warning:           {w}" for w in bag.warnings]
     services = {name: t for name, t in s.topics.items() if "/_service_event" in name}
@@ -372,12 +389,21 @@ def export_csv(path, folder: Path, topics=None, log=print,
                 continue
             if fmt == "parquet":
                 target = target.with_suffix(".parquet")
-                export.write_parquet(target, header, table)
+                export.write_parquet(target, header, table, export.field_types(
+                    _schema_of(bag, name)))
             else:
                 export.write_csv(target, header, table)
         written.append(target)
         log(f"{target}: {len(table)} rows")
     return written
+
+
+def _schema_of(bag: BagContents, topic: str):
+    for contents in bag.files:
+        for channel in contents.channels.values():
+            if channel.topic == topic:
+                return contents.schemas.get(channel.schema_id)
+    return None
 
 
 def _keep_set(rows: list) -> set:

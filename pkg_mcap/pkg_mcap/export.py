@@ -123,25 +123,97 @@ def write_csv(path: Path, header: list, rows: list) -> None:
         out.writerows([seconds(row[0]), *map(_text, row[1:])] for row in rows)
 
 
-def write_parquet(path: Path, header: list, rows: list) -> None:
-    """One Parquet table: the time as int64 nanoseconds (``<name>_ns``), each column with the
-    type of its values (float64, int64, bool, string; JSON lists as strings)."""
+def field_types(schema) -> dict:
+    """Each primitive field's ROS type by its path (array elements and nested messages by the
+    field names alone: ``basic_types_values.int8_value``), from the bag's own definition;
+    {} when it cannot be parsed (the columns' types then come from their values)."""
+    from mcap_ros2._dynamic import _for_each_msgdef
+
+    if schema is None or schema.encoding != "ros2msg":
+        return {}
+    specs = {}
+
+    def keep(name, short, spec):
+        specs[short] = spec
+        specs.setdefault(name, spec)
+
+    try:
+        _for_each_msgdef(schema.name, schema.data.decode(), keep)
+    except Exception:  # noqa: BLE001 - a definition is data: no types, never a failure
+        return {}
+    out: dict = {}
+
+    def walk(spec, prefix, depth):
+        for f in spec.fields:
+            path = f"{prefix}{f.name}"
+            if f.type.is_primitive_type():
+                out[path] = f.type.type
+            elif depth < 32:
+                inner = specs.get(f"{f.type.pkg_name}/{f.type.type}")
+                if f.type.pkg_name == "builtin_interfaces" and f.type.type in ("Time",
+                                                                              "Duration"):
+                    out[f"{path}.sec"], out[f"{path}.nanosec"] = "int32", "uint32"
+                elif inner is not None:
+                    walk(inner, f"{path}.", depth + 1)
+
+    first = specs.get(schema.name) or specs.get("/".join(schema.name.split("/")[::2]))
+    if first is not None:
+        walk(first, "", 0)
+    return out
+
+
+_ARROW = {"bool": "bool_", "byte": "uint8", "char": "uint8", "int8": "int8", "uint8": "uint8",
+          "int16": "int16", "uint16": "uint16", "int32": "int32", "uint32": "uint32",
+          "int64": "int64", "uint64": "uint64", "float32": "float32", "float64": "float64",
+          "string": "string", "wstring": "string"}
+
+
+def _element_path(column: str) -> str:
+    """``a.0.b.2`` -> ``a.b``: the field path of an expanded array's column."""
+    return ".".join(part for part in column.split(".") if not part.isdigit())
+
+
+def _inferred(values: list):
+    """An Arrow type for a column of values whose field type is unknown: every integer held
+    (int64, or uint64 for values of 2^63 and over), floats as float64."""
+    import pyarrow as pa
+
+    kinds = {type(v) for v in values if v is not None}
+    if kinds == {bool}:
+        return pa.bool_()
+    if kinds == {int}:
+        return pa.uint64() if max(filter(None.__ne__, values), default=0) >= 2 ** 63 and \
+            min(filter(None.__ne__, values), default=0) >= 0 else pa.int64()
+    if kinds and kinds <= {int, float}:
+        return pa.float64()
+    return pa.string()
+
+
+def write_parquet(path: Path, header: list, rows: list, types: dict | None = None) -> None:
+    """One Parquet table: the time as int64 nanoseconds (``<name>_ns``), each column of the
+    Arrow type of its ROS field (``types``: :func:`field_types`; int8 to uint64, float32,
+    float64, bool, string; byte and char as uint8), else of its values; a variable or long
+    array is a JSON string column."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    types = types or {}
     data = {f"{header[0]}_ns": pa.array([row[0] for row in rows], type=pa.int64())}
     for k, name in enumerate(header[1:], start=1):
         values = [row[k] for row in rows]
-        kinds = {type(v) for v in values if v is not None}
-        if kinds == {float} or kinds == {float, int}:
-            column = pa.array([None if v is None else float(v) for v in values], pa.float64())
-        elif kinds == {bool}:
-            column = pa.array(values, pa.bool_())
-        elif kinds == {int}:
-            column = pa.array(values, pa.int64() if max(map(abs, filter(None, values)),
-                                                        default=0) < 2 ** 63 else pa.uint64())
+        ros = types.get(_element_path(name))
+        if any(isinstance(v, str) for v in values) and ros not in ("string", "wstring"):
+            arrow = pa.string()  # a JSON list
+        elif ros in _ARROW:
+            arrow = getattr(pa, _ARROW[ros])()
         else:
-            column = pa.array([None if v is None else str(v) for v in values], pa.string())
-        data[name] = column
+            arrow = _inferred(values)
+        if pa.types.is_string(arrow):
+            values = [None if v is None else str(v) for v in values]
+        elif pa.types.is_floating(arrow):
+            values = [None if v is None else float(v) for v in values]
+        elif pa.types.is_integer(arrow):
+            values = [None if v is None else int(v) for v in values]
+        data[name] = pa.array(values, arrow)
     with open_write(path.parent, path, binary=True) as handle:
         pq.write_table(pa.table(data), handle)

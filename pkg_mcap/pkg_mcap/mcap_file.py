@@ -10,12 +10,24 @@ all (a damaged length field) are skipped up to the next chunk that parses and ch
 cut short ends at its last complete record (*truncated*). Counts are checked against the
 file's own statistics.
 
+What the spec leaves optional is never damage: a file without a summary (the footer's
+``summary_start`` 0), without message or chunk indexes, without statistics, CRCs of 0 (not
+computed), records longer than the fields this reader knows (padding: the fields it knows are
+read, the rest skipped), and records of opcodes it does not know (skipped, as the spec asks
+of readers, when their length lands on the next record). Attachments (their CRC checked) and
+metadata are kept beside the messages.
+
+A chunk is decompressed to at most its declared uncompressed size, and a declared size over
+``MAX_CHUNK_BYTES`` (256 MiB; ``ADAPTIVE_LAB_MAX_CHUNK_MB`` raises it) is damage, never an
+allocation: a 98 KB file may not claim gigabytes.
+
 Records are parsed from the file's bytes here, with mcap's record classes for everything but
 messages: mcap's StreamReader stops at the first bad byte and checks no CRC.
 """
 
 from __future__ import annotations
 
+import os
 import struct
 import zlib
 from dataclasses import dataclass, field
@@ -25,6 +37,7 @@ from pathlib import Path
 import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.records import (
+    Attachment,
     Channel,
     DataEnd,
     Footer,
@@ -40,8 +53,10 @@ _MESSAGE = struct.Struct("<HIQQ")  # channel id, sequence, log time, publish tim
 _CHUNK_HEAD = struct.Struct("<QQQI")  # start, end, uncompressed size, uncompressed crc
 OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_INDEX = 0x03, 0x04, 0x05, 0x06, 0x07
 OP_FOOTER, OP_METADATA, OP_STATISTICS, OP_DATA_END = 0x02, 0x0C, 0x0B, 0x0F
+OP_ATTACHMENT = 0x09
 _KNOWN = set(range(0x01, 0x11))  # Header .. DataEnd
 _FOOTER_SIZE = 9 + 20 + len(MCAP_MAGIC)  # the footer record and the closing magic
+MAX_CHUNK_BYTES = int(float(os.environ.get("ADAPTIVE_LAB_MAX_CHUNK_MB", "256")) * 2 ** 20)
 
 
 class McapError(Exception):
@@ -77,6 +92,7 @@ class McapContents:
     # (channel_id, log_time, data, publish_time, sequence), in file order
     messages: list = field(default_factory=list)
     metadata: list = field(default_factory=list)  # Metadata records
+    attachments: list = field(default_factory=list)  # Attachment records
     statistics: Statistics | None = None
     damage: list = field(default_factory=list)  # Damage
     truncated: str = ""  # why the file ends early, or ''
@@ -98,12 +114,15 @@ class McapContents:
 
 
 def _decompress(compression: str, data: bytes, size: int) -> bytes:
+    """At most ``size`` bytes (the chunk's declared uncompressed size): a stream that holds
+    more stops there, and the size check then names it."""
     if compression == "zstd":
-        return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        with zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True) as reader:
+            return reader.read(size + 1)
     if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(data)
+        return lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
     if compression == "":
         return data
     raise ValueError(f"chunk compression '{compression}' is not supported")
@@ -143,11 +162,41 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> set
         elif opcode == OP_CHANNEL:
             record = _parse(opcode, data[pos:pos + length])
             channels.setdefault(record.id, record)
-        elif opcode not in _KNOWN:
+        elif opcode not in _KNOWN and not _skippable(data, opcode, pos + length):
             raise ValueError(f"opcode {opcode:#x} inside a chunk")
         pos += length
     out.extend(messages)
     return where
+
+
+def _skippable(data: bytes, opcode: int, after: int) -> bool:
+    """Whether a record of an opcode this reader does not know (a later spec's, or a private
+    one: 0x80-0xff) ends where the bytes end, at the closing magic, or at a known record that
+    fits (after at most 64 more unknown ones): the spec asks readers to skip such records.
+    Damaged bytes almost never pass (a random length lands on a record by chance only).
+    Opcode 0 is never a record."""
+    end = len(data)
+    for _ in range(64):
+        if opcode == 0 or after > end:
+            return False
+        if after == end or data[after:] == MCAP_MAGIC:
+            return True
+        if after + 9 > end:
+            return False
+        opcode, length = _RECORD.unpack_from(data, after)
+        if opcode in _KNOWN:
+            return after + 9 + length <= end
+        after += 9 + length
+    return False
+
+
+def _attachment(body: bytes) -> tuple[Attachment, bool]:
+    """(the attachment, whether its CRC matches: 0 = not computed) of a record's body."""
+    record = Attachment.read(ReadDataStream(BytesIO(body)))
+    crc_at = 16 + 4 + len(record.name.encode()) + 4 + len(record.media_type.encode()) + 8 + \
+        len(record.data)
+    (crc,) = struct.unpack_from("<I", body, crc_at)
+    return record, not crc or zlib.crc32(body[:crc_at]) == crc
 
 
 def _message_index(body: bytes) -> tuple[int, list]:
@@ -168,6 +217,10 @@ def _open_chunk(body: bytes) -> tuple[int, int, bytes, str]:
     data = body[40 + n:40 + n + data_len]
     if len(data) != data_len:
         return start, end, b"", "chunk data runs past its record"
+    if size > MAX_CHUNK_BYTES:
+        return start, end, b"", (f"chunk declares {size} uncompressed bytes, over the "
+                                 f"{MAX_CHUNK_BYTES >> 20} MiB a chunk may hold here "
+                                 "(ADAPTIVE_LAB_MAX_CHUNK_MB raises it)")
     try:
         records = _decompress(compression, data, size)
     except Exception:  # noqa: BLE001 (zstd and lz4 errors)
@@ -216,6 +269,9 @@ def read_mcap(path) -> McapContents:
             break
         opcode, length = _RECORD.unpack_from(data, pos)
         problem = None
+        if opcode not in _KNOWN and _skippable(data, opcode, pos + 9 + length):
+            pos += 9 + length  # a record this reader does not know: skipped, as the spec asks
+            continue
         if opcode not in _KNOWN:
             problem = f"opcode {opcode:#x} is no MCAP record"
         elif pos + 9 + length > end:
@@ -302,6 +358,14 @@ def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int):
         channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(body, 0)
         out.messages.append((channel_id, log_time, body[22:], publish_time, sequence))
         return None
+    if opcode == OP_ATTACHMENT:
+        attachment, intact = _attachment(body)
+        if not intact:
+            out.damage.append(Damage(out.path.name, pos, size, f"attachment "
+                                     f"'{attachment.name}' CRC mismatch"))
+        else:
+            out.attachments.append(attachment)
+        return None
     record = _parse(opcode, body)
     if isinstance(record, Schema):
         out.schemas.setdefault(record.id, record)
@@ -324,7 +388,7 @@ def _check_sections(out: McapContents, data: bytes, data_end_at: int | None) -> 
             out.damage.append(Damage(out.path.name, 0, data_end_at, "data section CRC "
                                      "mismatch (a record outside the chunks is damaged)"))
     tail = _tail_footer(data)
-    if out.footer and tail is not None:
+    if out.footer and tail is not None and tail[1] != 0:  # summary_start 0: no summary
         at, start, crc = tail
         if not len(MCAP_MAGIC) <= start <= at:
             out.damage.append(Damage(out.path.name, at, _FOOTER_SIZE, "footer damaged (its "
@@ -332,7 +396,12 @@ def _check_sections(out: McapContents, data: bytes, data_end_at: int | None) -> 
         elif crc and zlib.crc32(data[start:at + 9 + 16]) != crc:
             out.damage.append(Damage(out.path.name, start, at - start, "summary CRC mismatch"))
     stats = out.statistics
-    if stats is not None and not out.damage and stats.message_count != len(out.messages):
-        out.damage.append(Damage(out.path.name, 0, 0, f"the file's statistics count "
-                                 f"{stats.message_count} messages, {len(out.messages)} are "
-                                 "readable"))
+    if stats is None or out.damage:
+        return
+    for what, counted, found in (("messages", stats.message_count, len(out.messages)),
+                                 ("attachments", stats.attachment_count, len(out.attachments)),
+                                 ("metadata records", stats.metadata_count, len(out.metadata)),
+                                 ("chunks", stats.chunk_count, out.chunks)):
+        if counted != found:
+            out.damage.append(Damage(out.path.name, 0, 0, f"the file's statistics count "
+                                     f"{counted} {what}, {found} are readable"))
