@@ -48,13 +48,19 @@ def node_args(node: str, tmp_path) -> list:
     return []
 
 
-def call(node, executor, srv_type, service, request, timeout=30.0):
+def call(node, executor, srv_type, service, request, timeout=30.0, attempts=3):
+    """A service call, tried again when unanswered: a server seen by wait_for_service may not
+    have matched this client's response reader yet, and the answer is then lost (seen once
+    in a suite run, /plant/list_parameters)."""
     client = node.create_client(srv_type, service)
     assert client.wait_for_service(timeout_sec=timeout), f"no {service}"
-    future = client.call_async(request)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    assert future.done(), f"{service} did not answer"
-    return future.result()
+    for _ in range(attempts):
+        future = client.call_async(request)
+        executor.spin_until_future_complete(future, timeout_sec=timeout / attempts)
+        if future.done():
+            return future.result()
+        client.remove_pending_request(future)
+    raise AssertionError(f"{service} did not answer {attempts} calls")
 
 
 @pytest.mark.parametrize("node", list(MODULES))

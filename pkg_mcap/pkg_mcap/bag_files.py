@@ -9,7 +9,6 @@ checked by :mod:`pkg_mcap.mcap_file`.
 from __future__ import annotations
 
 import re
-from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -113,13 +112,15 @@ def _numbered(folder: Path, pattern: str) -> list[Path]:
     return [p for _, p in numbered] or sorted(folder.glob(pattern))
 
 
-def read_files(path) -> BagContents:
-    """Every file of the bag at ``path``, read and checked; raises BagError."""
+def read_files(path, keep_messages: bool = True) -> BagContents:
+    """Every file of the bag at ``path``, read and checked; raises BagError. Without
+    ``keep_messages`` the messages are counted, not kept (``McapContents.tally``)."""
     files, meta, warnings = bag_files(path)
     contents = []
     for file in files:
         try:
-            contents.append(read_db3(file) if is_sqlite(file) else read_mcap(file))
+            contents.append(read_db3(file, keep_messages) if is_sqlite(file)
+                            else read_mcap(file, keep_messages))
         except McapError as err:
             raise BagError(str(err)) from None
         except OSError as err:
@@ -135,7 +136,7 @@ def read_files(path) -> BagContents:
 def message_counts(bag: BagContents) -> dict:
     counts: dict = {}
     for f in bag.files:
-        for channel_id, n in Counter(m[0] for m in f.messages).items():
+        for channel_id, n in f.channel_counts().items():
             channel = f.channels.get(channel_id)
             if channel is not None:
                 counts[channel.topic] = counts.get(channel.topic, 0) + n

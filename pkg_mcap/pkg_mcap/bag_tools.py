@@ -64,16 +64,18 @@ class _Topic:
     first_publish: int | None = None  # publish time: the header stamp, as recorded
     last_publish: int | None = None
 
-    def add(self, log_time: int, publish: int) -> None:
-        self.count += 1
-        if self.first_log is None or log_time < self.first_log:
-            self.first_log = log_time
-        if self.last_log is None or log_time > self.last_log:
-            self.last_log = log_time
-        if self.first_publish is None or publish < self.first_publish:
-            self.first_publish = publish
-        if self.last_publish is None or publish > self.last_publish:
-            self.last_publish = publish
+    def merge(self, count: int, first_log: int, last_log: int, first_publish: int,
+              last_publish: int) -> None:
+        """``count`` more messages with these time ranges."""
+        self.count += count
+        if self.first_log is None or first_log < self.first_log:
+            self.first_log = first_log
+        if self.last_log is None or last_log > self.last_log:
+            self.last_log = last_log
+        if self.first_publish is None or first_publish < self.first_publish:
+            self.first_publish = first_publish
+        if self.last_publish is None or last_publish > self.last_publish:
+            self.last_publish = last_publish
 
 
 @dataclass
@@ -89,20 +91,26 @@ class Scan:
         return sum(t.count for t in self.topics.values())
 
 
-def scan(path) -> Scan:
-    """Read a bag's every file; raises BagError for a path that is not a bag."""
-    out = Scan(read_files(path))
+def scan(path, keep_messages: bool = False) -> Scan:
+    """Read a bag's every file, counting its messages (keeping them too with
+    ``keep_messages``: reindex rewrites them); raises BagError for a path that is not a bag.
+    Counting holds no message: the largest decompressed chunk and a counter per topic."""
+    out = Scan(read_files(path, keep_messages))
     for contents in out.bag.files:
         mine = {}
         for channel in contents.channels.values():
             schema = contents.schemas.get(channel.schema_id)
             for table in (out.topics, mine):
                 table.setdefault(channel.topic, _Topic(channel, schema))
-        for message in contents.messages:
-            channel = contents.channels.get(message[0])
+        if contents.tally is not None:
+            rows = contents.tally.by_channel.items()
+        else:
+            rows = ((m[0], [1, m[1], m[1], m[3], m[3]]) for m in contents.messages)
+        for channel_id, row in rows:
+            channel = contents.channels.get(channel_id)
             if channel is not None:
-                out.topics[channel.topic].add(message[1], message[3])
-                mine[channel.topic].add(message[1], message[3])
+                for table in (out.topics, mine):
+                    table[channel.topic].merge(*row)
         out.per_file.append((contents, mine))
     return out
 
@@ -236,7 +244,7 @@ def _topic_line(kind: str, topic: _Topic) -> str:
 def reindex(path, log=print) -> bool:
     """Rewrite each truncated or damaged file of a bag in place, with every readable message,
     and metadata.yaml when it is missing or wrong; False when nothing needed it."""
-    s = scan(path)
+    s = scan(path, keep_messages=True)  # a file to rewrite is written from its messages
     folder = Path(path) if Path(path).is_dir() else None
     changed = False
     for contents, _ in s.per_file:

@@ -56,6 +56,8 @@ OP_FOOTER, OP_METADATA, OP_STATISTICS, OP_DATA_END = 0x02, 0x0C, 0x0B, 0x0F
 OP_ATTACHMENT = 0x09
 _KNOWN = set(range(0x01, 0x11))  # Header .. DataEnd
 _FOOTER_SIZE = 9 + 20 + len(MCAP_MAGIC)  # the footer record and the closing magic
+RESYNC_BUDGET = 16  # x the file's size: the bytes (read and decompressed) a search for a chunk
+# after damage may examine: fake chunk headers cannot make it quadratic
 MAX_CHUNK_BYTES = int(float(os.environ.get("ADAPTIVE_LAB_MAX_CHUNK_MB", "256")) * 2 ** 20)
 
 
@@ -83,6 +85,42 @@ class Damage:
         return f"{self.what}: {where}{times}{held}"
 
 
+class Tally:
+    """Per channel: [count, first log time, last log time, first publish, last publish], for a
+    read that only counts (``bag.sh info``): no message is kept."""
+
+    def __init__(self):
+        self.by_channel: dict = {}
+
+    def add(self, channel_id: int, log_time: int, publish_time: int) -> None:
+        row = self.by_channel.get(channel_id)
+        if row is None:
+            self.by_channel[channel_id] = [1, log_time, log_time, publish_time, publish_time]
+            return
+        row[0] += 1
+        if log_time < row[1]:
+            row[1] = log_time
+        elif log_time > row[2]:
+            row[2] = log_time
+        if publish_time < row[3]:
+            row[3] = publish_time
+        elif publish_time > row[4]:
+            row[4] = publish_time
+
+    def merge(self, other: "Tally") -> None:
+        for channel_id, (n, first, last, first_pub, last_pub) in other.by_channel.items():
+            row = self.by_channel.get(channel_id)
+            if row is None:
+                self.by_channel[channel_id] = [n, first, last, first_pub, last_pub]
+            else:
+                row[:] = [row[0] + n, min(row[1], first), max(row[2], last),
+                          min(row[3], first_pub), max(row[4], last_pub)]
+
+    @property
+    def count(self) -> int:
+        return sum(row[0] for row in self.by_channel.values())
+
+
 @dataclass
 class McapContents:
     path: Path
@@ -98,6 +136,20 @@ class McapContents:
     truncated: str = ""  # why the file ends early, or ''
     footer: bool = False
     chunks: int = 0
+    tally: Tally | None = None  # a read that only counts: the counts, and no messages
+
+    @property
+    def message_count(self) -> int:
+        return self.tally.count if self.tally is not None else len(self.messages)
+
+    def channel_counts(self) -> dict:
+        """channel id -> messages read."""
+        if self.tally is not None:
+            return {c: row[0] for c, row in self.tally.by_channel.items()}
+        counts: dict = {}
+        for message in self.messages:
+            counts[message[0]] = counts.get(message[0], 0) + 1
+        return counts
 
     @property
     def damaged(self) -> bool:
@@ -136,11 +188,26 @@ def _parse(opcode: int, body: bytes):
     return cls.read(stream) if cls is not None else None
 
 
-def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> set:
+_MASK = (1 << 64) - 1
+
+
+def _entry_sum(entries) -> tuple[int, int]:
+    """(count, sum of the entries' hashes): a message index's (log time, offset) pairs as a
+    multiset in constant memory, to compare with the messages a chunk holds."""
+    total = 0
+    for entry in entries:
+        total = (total + hash(entry)) & _MASK
+    return len(entries), total
+
+
+def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict,
+                   tally: Tally | None = None) -> dict:
     """The records of a chunk's uncompressed bytes; raises ValueError if they do not parse.
-    Messages are collected first and kept only when the whole chunk parsed. Returns, per
-    channel, the (log time, offset) of each message, which its message index must list."""
+    Messages are collected first and kept (or, with ``tally``, counted) only when the whole
+    chunk parsed. Returns, per channel, the (count, hash sum) of its messages' (log time,
+    offset), which its message index must match (:func:`_entry_sum`)."""
     pos, end, messages, where = 0, len(data), [], {}
+    counted = Tally() if tally is not None else None
     while pos < end:
         if pos + 9 > end:
             raise ValueError("a record header runs past the end of its chunk")
@@ -150,12 +217,16 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> set
             raise ValueError("a record runs past the end of its chunk")
         if opcode == OP_MESSAGE:
             channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(data, pos)
-            messages.append((channel_id, log_time, data[pos + 22:pos + length], publish_time,
-                             sequence))
+            if counted is None:
+                messages.append((channel_id, log_time, data[pos + 22:pos + length],
+                                 publish_time, sequence))
+            else:
+                counted.add(channel_id, log_time, publish_time)
             at = where.get(channel_id)
             if at is None:
-                at = where[channel_id] = []
-            at.append((log_time, pos - 9))
+                at = where[channel_id] = [0, 0]
+            at[0] += 1
+            at[1] = (at[1] + hash((log_time, pos - 9))) & _MASK
         elif opcode == OP_SCHEMA:
             record = _parse(opcode, data[pos:pos + length])
             schemas.setdefault(record.id, record)
@@ -165,8 +236,15 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict) -> set
         elif opcode not in _KNOWN and not _skippable(data, opcode, pos + length):
             raise ValueError(f"opcode {opcode:#x} inside a chunk")
         pos += length
+    if counted is not None:
+        tally.merge(counted)
     out.extend(messages)
-    return where
+    return {channel_id: tuple(at) for channel_id, at in where.items()}
+
+
+def _closing_magic(data: bytes, pos: int) -> bool:
+    """Whether the file's last bytes, from ``pos``, are the closing magic (no copy)."""
+    return len(data) - pos == len(MCAP_MAGIC) and data.startswith(MCAP_MAGIC, pos)
 
 
 def _skippable(data: bytes, opcode: int, after: int) -> bool:
@@ -179,7 +257,7 @@ def _skippable(data: bytes, opcode: int, after: int) -> bool:
     for _ in range(64):
         if opcode == 0 or after > end:
             return False
-        if after == end or data[after:] == MCAP_MAGIC:
+        if after == end or _closing_magic(data, after):
             return True
         if after + 9 > end:
             return False
@@ -232,37 +310,53 @@ def _open_chunk(body: bytes) -> tuple[int, int, bytes, str]:
     return start, end, records, ""
 
 
-def _plausible_chunk(data: bytes, pos: int) -> bool:
-    """Whether a chunk that parses and checks starts at ``pos`` (used to resynchronise)."""
+def _plausible_chunk(data: bytes, pos: int, budget: list) -> bool:
+    """Whether a chunk that parses and checks starts at ``pos`` (used to resynchronise). Its
+    header is checked first, at no cost; the bytes it then decompresses and parses are taken
+    from ``budget`` (a one-item list), so that fake chunk headers cannot make the search
+    quadratic in the file's size."""
     if data[pos] != OP_CHUNK or pos + 9 + 40 > len(data):
         return False
     (length,) = struct.unpack_from("<Q", data, pos + 1)
     if pos + 9 + length > len(data) or length < 40:
         return False
+    start, stop, size, _ = _CHUNK_HEAD.unpack_from(data, pos + 9)
+    (n,) = struct.unpack_from("<I", data, pos + 9 + 28)
+    if start > stop or size > MAX_CHUNK_BYTES or n > 4 or 40 + n > length or \
+            data[pos + 9 + 32:pos + 9 + 32 + n] not in (b"", b"zstd", b"lz4"):
+        return False
+    (data_len,) = struct.unpack_from("<Q", data, pos + 9 + 32 + n)
+    if 40 + n + data_len > length:
+        return False
+    budget[0] -= length + size
+    if budget[0] < 0:
+        return False
     try:
         _, _, records, problem = _open_chunk(data[pos + 9:pos + 9 + length])
         if problem:
             return False
-        _chunk_records(records, [], {}, {})
+        _chunk_records(records, [], {}, {}, Tally())
     except Exception:  # noqa: BLE001
         return False
     return True
 
 
-def read_mcap(path) -> McapContents:
-    """Every record of the file at ``path``, checked (see the module's doc)."""
+def read_mcap(path, keep_messages: bool = True) -> McapContents:
+    """Every record of the file at ``path``, checked (see the module's doc); without
+    ``keep_messages``, messages are counted per channel (``tally``), not kept."""
     path = Path(path)
     data = path.read_bytes()
     if not data:
         raise McapError(f"{path}: an empty file")
     if not data.startswith(MCAP_MAGIC):
         raise McapError(f"{path}: not an MCAP file (bad magic bytes)")
-    out = McapContents(path, len(data))
+    out = McapContents(path, len(data), tally=None if keep_messages else Tally())
+    budget = [RESYNC_BUDGET * len(data)]  # bytes the search for a readable chunk may examine
     pos, end = len(MCAP_MAGIC), len(data)
     data_end_at = None
     indexed = None  # (the damaged chunk, where its message indexes continue)
     while pos < end:
-        if out.footer and data[pos:] == MCAP_MAGIC:
+        if out.footer and _closing_magic(data, pos):
             break
         if pos + 9 > end:
             out.truncated = "the file ends inside a record header"
@@ -276,19 +370,21 @@ def read_mcap(path) -> McapContents:
             problem = f"opcode {opcode:#x} is no MCAP record"
         elif pos + 9 + length > end:
             tail = _tail_footer(data)
-            if _next_chunk(data, pos + 1) is None and (tail is None or tail[0] <= pos):
+            resume = _next_chunk(data, pos + 1, budget)
+            if resume is None and (tail is None or tail[0] <= pos):
                 out.truncated = "the file ends inside a record"  # cut by the end of the file
                 break
             problem = "a record length runs past the end of the file"
         else:
             body = data[pos:pos + 9 + length]
+            resume = -1  # not looked for yet
             try:
                 if opcode == OP_INDEX and indexed is not None and indexed[1] == pos:
                     channel_id, entries = _message_index(body[9:])
                     chunk = indexed[0]
                     if isinstance(chunk, Damage):  # a damaged chunk: count what it held
                         chunk.messages = (chunk.messages or 0) + len(entries)
-                    elif set(entries) != set(chunk.get(channel_id, ())):
+                    elif _entry_sum(entries) != chunk.get(channel_id, (0, 0)):
                         out.damage.append(Damage(out.path.name, pos, 9 + length, "message "
                                                  "index does not match its chunk"))
                     indexed = (chunk, pos + 9 + length)
@@ -303,10 +399,14 @@ def read_mcap(path) -> McapContents:
             pos += 9 + length
             continue
         indexed = None
-        resume = _next_chunk(data, pos + 1)
+        if resume == -1 or opcode not in _KNOWN:
+            resume = _next_chunk(data, pos + 1, budget)
         tail = _tail_footer(data)
         if resume is None and tail is not None and tail[0] > pos:
             resume = tail[0]  # the footer is intact: the damage ends before it
+        if budget[0] < 0:
+            problem += (f"; the search for a readable chunk gave up after examining "
+                        f"{RESYNC_BUDGET}x the file's size")
         out.damage.append(Damage(out.path.name, pos, (resume or end) - pos,
                                  f"unreadable bytes ({problem})"))
         if resume is None:
@@ -316,15 +416,17 @@ def read_mcap(path) -> McapContents:
     return out
 
 
-def _next_chunk(data: bytes, pos: int) -> int | None:
-    """The offset of the next chunk at or after ``pos`` that parses and checks, or None."""
-    while True:
+def _next_chunk(data: bytes, pos: int, budget: list) -> int | None:
+    """The offset of the next chunk at or after ``pos`` that parses and checks, or None (also
+    once ``budget`` is spent: the rest is then unreadable)."""
+    while budget[0] >= 0:
         pos = data.find(bytes([OP_CHUNK]), pos)
         if pos < 0:
             return None
-        if _plausible_chunk(data, pos):
+        if _plausible_chunk(data, pos, budget):
             return pos
         pos += 1
+    return None
 
 
 def _tail_footer(data: bytes) -> tuple[int, int, int] | None:
@@ -348,7 +450,8 @@ def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int):
         start, stop, records, problem = _open_chunk(body)
         if not problem:
             try:
-                return _chunk_records(records, out.messages, out.schemas, out.channels)
+                return _chunk_records(records, out.messages, out.schemas, out.channels,
+                                      out.tally)
             except ValueError as err:
                 problem = f"chunk records do not parse ({err})"
         damage = Damage(out.path.name, pos, size, problem, start, stop, None)
@@ -356,7 +459,10 @@ def _take(out: McapContents, opcode: int, body: bytes, pos: int, size: int):
         return damage
     if opcode == OP_MESSAGE:
         channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(body, 0)
-        out.messages.append((channel_id, log_time, body[22:], publish_time, sequence))
+        if out.tally is not None:
+            out.tally.add(channel_id, log_time, publish_time)
+        else:
+            out.messages.append((channel_id, log_time, body[22:], publish_time, sequence))
         return None
     if opcode == OP_ATTACHMENT:
         attachment, intact = _attachment(body)
@@ -398,7 +504,7 @@ def _check_sections(out: McapContents, data: bytes, data_end_at: int | None) -> 
     stats = out.statistics
     if stats is None or out.damage:
         return
-    for what, counted, found in (("messages", stats.message_count, len(out.messages)),
+    for what, counted, found in (("messages", stats.message_count, out.message_count),
                                  ("attachments", stats.attachment_count, len(out.attachments)),
                                  ("metadata records", stats.metadata_count, len(out.metadata)),
                                  ("chunks", stats.chunk_count, out.chunks)):

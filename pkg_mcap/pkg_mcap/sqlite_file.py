@@ -16,7 +16,7 @@ from urllib.parse import quote
 
 from mcap.records import Channel, Schema
 
-from .mcap_file import McapContents, McapError
+from .mcap_file import McapContents, McapError, Tally
 from .msgdefs import DefinitionError, definition_text
 
 SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -45,10 +45,11 @@ def _definition(type_name: str, carried: dict) -> bytes:
         return b""  # not carried, not installed: the bytes are still the messages
 
 
-def read_db3(path) -> McapContents:
-    """Every topic and message of the ``.db3`` file at ``path``, in receive-time order."""
+def read_db3(path, keep_messages: bool = True) -> McapContents:
+    """Every topic and message of the ``.db3`` file at ``path``, in receive-time order (or,
+    without ``keep_messages``, their counts and time ranges per topic)."""
     path = Path(path)
-    out = McapContents(path, path.stat().st_size)
+    out = McapContents(path, path.stat().st_size, tally=None if keep_messages else Tally())
     uri = f"file:{quote(str(path.resolve()))}?mode=ro&immutable=1"
     try:
         db = sqlite3.connect(uri, uri=True)
@@ -74,10 +75,17 @@ def read_db3(path) -> McapContents:
                 id=topic_id, schema_id=topic_id, topic=str(row["name"]),
                 message_encoding=str(row.get("serialization_format") or "cdr"),
                 metadata={"offered_qos_profiles": qos if isinstance(qos, str) else ""})
-        for sequence, (topic_id, timestamp, data) in enumerate(db.execute(
-                "SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id")):
-            out.messages.append((int(topic_id), int(timestamp), bytes(data), int(timestamp),
-                                 sequence))
+        if out.tally is not None:  # counted by SQLite, nothing read
+            for topic_id, count, first, last in db.execute(
+                    "SELECT topic_id, count(*), min(timestamp), max(timestamp) FROM messages "
+                    "GROUP BY topic_id"):
+                out.tally.by_channel[int(topic_id)] = [int(count), int(first), int(last),
+                                                       int(first), int(last)]
+        else:
+            for sequence, (topic_id, timestamp, data) in enumerate(db.execute(
+                    "SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp, id")):
+                out.messages.append((int(topic_id), int(timestamp), bytes(data),
+                                     int(timestamp), sequence))
     except sqlite3.Error as err:
         raise McapError(f"{path}: cannot read this SQLite3 file ({err})") from None
     finally:
