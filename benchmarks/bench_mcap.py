@@ -1,5 +1,8 @@
-"""Recorder throughput without loss (target >= 20,000 messages/s) and the analysis of a 20 s
-run (target <= 2 s), measured in one run."""
+"""Recorder throughput without loss (target >= 20,000 messages/s), the analysis of a 20 s
+run (target <= 2 s), and the readers under hostile files: each shape at two sizes, its time
+and peak RSS and their ratio (linear: about 2x for 2x), measured in one run.
+
+    python -m benchmarks.bench_mcap [hostile]   # hostile: only the hostile shapes"""
 
 from __future__ import annotations
 
@@ -95,7 +98,103 @@ def synthetic_run(folder: Path, duration: float = 20.0) -> None:
     w.close()
 
 
+def hostile_shapes(folder: Path) -> dict:
+    """name -> (small file, large file, the command that reads it): the shapes of issue 34."""
+    import struct
+
+    import lz4.frame
+    import zstandard
+    from mcap.writer import CompressionType, Writer
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pkg_mcap" / "test"))
+    from test_hostile_bags import chunk_record, fake_chunks, footer, header
+
+    def zeros(mib: int, declared: int | None = None) -> bytes:
+        squeeze = zstandard.ZstdCompressor().compressobj()
+        data = b"".join(squeeze.compress(bytes(1 << 20)) for _ in range(mib)) + squeeze.flush()
+        return header() + chunk_record(b"", "zstd", data, declared or mib << 20) + footer()
+
+    def many(count: int) -> bytes:
+        from io import BytesIO
+
+        stream = BytesIO()
+        writer = Writer(stream, chunk_size=1 << 30, compression=CompressionType.ZSTD)
+        writer.start(profile="", library="bench")
+        channel = writer.register_channel("/x", "cdr", writer.register_schema("x", "", b""))
+        for _ in range(count):
+            writer.add_message(channel, 5, b"\x00\x01\x00\x00", 5)
+        writer.finish()
+        return stream.getvalue()
+
+    def wide(fields: int) -> bytes:
+        from io import BytesIO
+
+        stream = BytesIO()
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="bench")
+        schema = writer.register_schema("x/msg/Wide", "ros2msg", "\n".join(
+            f"float64 f{i}" for i in range(fields)).encode())
+        channel = writer.register_channel("/wide", "cdr", schema)
+        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack(
+            f"<{fields}d", *range(fields)), 1)
+        writer.finish()
+        return stream.getvalue()
+
+    lz4_liar = [header() + chunk_record(b"", "lz4", lz4.frame.compress(bytes(n << 20)), 100)
+                + footer() for n in (150, 300)]
+    shapes = {"zstd chunk honestly declaring 64 / 128 MiB of zeros": [zeros(64), zeros(128)],
+              "zstd chunk declaring 3 / 6 GiB (over the cap)": [zeros(8, 3 << 30),
+                                                                zeros(16, 6 << 30)],
+              "lz4 chunk declaring 100 B, holding 150 / 300 MiB": lz4_liar,
+              "one chunk of 1.5 / 3 million small messages": [many(1_500_000),
+                                                              many(3_000_000)],
+              "damage, then 10,000 / 20,000 fake chunk headers": [fake_chunks(10_000),
+                                                                  fake_chunks(20_000)],
+              "one message of 20,000 / 40,000 float64 fields": [wide(20_000), wide(40_000)]}
+    out = {}
+    for k, (name, (small, large)) in enumerate(shapes.items()):
+        paths = []
+        for size, data in (("small", small), ("large", large)):
+            path = folder / f"{k}-{size}.mcap"
+            path.write_bytes(data)
+            paths.append(path)
+        out[name] = (*paths, ["export", "--csv"] if "fields" in name else ["info"])
+    return out
+
+
+def measured(command: list, path: Path, folder: Path) -> tuple[float, float]:
+    """(seconds, peak RSS MiB) of ``bag.sh COMMAND path`` in a process of its own (VmHWM)."""
+    args = [*command[:1], str(path), *command[1:]]
+    if command[0] == "export":
+        args.append(str(folder / f"tables-{path.stem}"))
+    code = ("import runpy, sys, atexit\n"
+            "def hwm():\n"
+            "    line = [l for l in open('/proc/self/status') if l.startswith('VmHWM')][0]\n"
+            "    print('HWM', int(line.split()[1]) / 1024, file=sys.stderr)\n"
+            "atexit.register(hwm)\n"
+            f"sys.argv = ['bag.sh', *{args!r}]\n"
+            "runpy.run_module('pkg_mcap.bag_tools', run_name='__main__')\n")
+    t0 = time.perf_counter()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=600)
+    seconds = time.perf_counter() - t0
+    rss = float(done.stderr.rsplit("HWM", 1)[1].split()[0])
+    return seconds, rss
+
+
+def hostile() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, (small, large, command) in hostile_shapes(Path(tmp)).items():
+            (ts, rs), (tl, rl) = measured(command, small, Path(tmp)), \
+                measured(command, large, Path(tmp))
+            print(f"{name} ({small.stat().st_size / 1e6:.2f} / {large.stat().st_size / 1e6:.2f}"
+                  f" MB, bag.sh {command[0]}): {ts:.2f} / {tl:.2f} s (x{tl / ts:.2f}), peak RSS "
+                  f"{rs:.0f} / {rl:.0f} MiB (x{rl / rs:.2f})")
+
+
 def main() -> None:
+    if sys.argv[1:] == ["hostile"]:
+        return hostile()
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     best = 0.0
     for rate in (5000, 10000, 20000, 40000, 80000):
@@ -121,6 +220,7 @@ def main() -> None:
     print(f"integrity checks of that bag: the CRC32s (every chunk's records, the data section, "
           f"the summary) take {1e3 * crcs:.1f} ms of the {1e3 * read:.1f} ms its file takes to "
           f"read and check ({100 * crcs / read:.1f} %)")
+    hostile()
 
 
 def check_cost(path: Path, repeat: int = 5) -> tuple[float, float]:

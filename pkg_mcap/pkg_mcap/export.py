@@ -23,6 +23,43 @@ from pkg_common.safe_files import open_write
 EXPAND_MAX = 32  # [elements] longer (or varying) arrays are one JSON column
 
 
+def _linear_name_checks() -> None:
+    """mcap-ros2-support's parser (rosidl_adapter, vendored) checks a message's field and
+    constant names for duplicates with ``list.count`` per name: quadratic in the fields. A
+    schema of 10,000 float64 fields took 2.71 s to parse, 2.46 s of it in ``count``, and 40,000
+    fields over a minute. The same check, by a Counter: linear. Applied once, at import."""
+    from collections import Counter
+
+    from mcap_ros2._vendor.rosidl_adapter import parser
+
+    spec = parser.MessageSpecification
+    if getattr(spec, "_lab_linear", False):
+        return
+
+    def __init__(self, pkg_name, msg_name, fields, constants):
+        self.base_type = parser.BaseType(
+            pkg_name + parser.PACKAGE_NAME_MESSAGE_TYPE_SEPARATOR + msg_name)
+        self.msg_name, self.annotations = msg_name, {}
+        for kind, items, cls in (("fields", fields, parser.Field),
+                                 ("constants", constants, parser.Constant)):
+            items = list(items)
+            for index, item in enumerate(items):
+                if not isinstance(item, cls):
+                    raise TypeError(f"{kind[:-1]} {index} must be a '{cls.__name__}' "
+                                    "instance")
+            twice = sorted(n for n, k in Counter(i.name for i in items).items() if k > 1)
+            if twice:
+                raise ValueError(f"the {kind} iterable contains duplicate names: "
+                                 + ", ".join(twice))
+            setattr(self, kind, items)
+
+    spec.__init__ = __init__
+    spec._lab_linear = True
+
+
+_linear_name_checks()
+
+
 class _Array(list):
     """An array field's values, marked as such while flattening."""
 

@@ -194,10 +194,11 @@ _MASK = (1 << 64) - 1
 def _entry_sum(entries) -> tuple[int, int]:
     """(count, sum of the entries' hashes): a message index's (log time, offset) pairs as a
     multiset in constant memory, to compare with the messages a chunk holds."""
-    total = 0
+    count = total = 0
     for entry in entries:
         total = (total + hash(entry)) & _MASK
-    return len(entries), total
+        count += 1
+    return count, total
 
 
 def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict,
@@ -277,13 +278,14 @@ def _attachment(body: bytes) -> tuple[Attachment, bool]:
     return record, not crc or zlib.crc32(body[:crc_at]) == crc
 
 
-def _message_index(body: bytes) -> tuple[int, list]:
-    """(channel id, [(log time, offset), ...]) of a MessageIndex record's body (mcap's
+def _message_index(body: bytes) -> tuple[int, tuple[int, int]]:
+    """(channel id, :func:`_entry_sum` of its (log time, offset) entries) of a MessageIndex
+    record's body, never a list of them (3 million entries as tuples held 360 MB; mcap's
     MessageIndex.read, field by field, took most of the read of a 20 s bag)."""
     channel_id, size = struct.unpack_from("<HI", body, 0)
     if 6 + size > len(body) or size % 16:
         raise ValueError("a message index longer than its record")
-    return channel_id, list(struct.iter_unpack("<QQ", body[6:6 + size]))
+    return channel_id, _entry_sum(struct.iter_unpack("<QQ", memoryview(body)[6:6 + size]))
 
 
 def _open_chunk(body: bytes) -> tuple[int, int, bytes, str]:
@@ -376,20 +378,21 @@ def read_mcap(path, keep_messages: bool = True) -> McapContents:
                 break
             problem = "a record length runs past the end of the file"
         else:
-            body = data[pos:pos + 9 + length]
             resume = -1  # not looked for yet
             try:
                 if opcode == OP_INDEX and indexed is not None and indexed[1] == pos:
-                    channel_id, entries = _message_index(body[9:])
+                    # read in place: an index of millions of entries is never copied
+                    channel_id, entries = _message_index(
+                        memoryview(data)[pos + 9:pos + 9 + length])
                     chunk = indexed[0]
                     if isinstance(chunk, Damage):  # a damaged chunk: count what it held
-                        chunk.messages = (chunk.messages or 0) + len(entries)
-                    elif _entry_sum(entries) != chunk.get(channel_id, (0, 0)):
+                        chunk.messages = (chunk.messages or 0) + entries[0]
+                    elif entries != chunk.get(channel_id, (0, 0)):
                         out.damage.append(Damage(out.path.name, pos, 9 + length, "message "
                                                  "index does not match its chunk"))
                     indexed = (chunk, pos + 9 + length)
                 else:
-                    taken = _take(out, opcode, body[9:], pos, 9 + length)
+                    taken = _take(out, opcode, data[pos + 9:pos + 9 + length], pos, 9 + length)
                     indexed = None if taken is None else (taken, pos + 9 + length)
                     if opcode == OP_DATA_END:
                         data_end_at = pos

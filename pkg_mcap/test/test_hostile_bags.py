@@ -144,3 +144,33 @@ def test_the_search_after_damage_is_linear_in_the_files_size(tmp_path):
     # quadratic would be 4x for twice the bytes; bounded, it is at most about 2x
     assert work[large] <= 2.2 * work[small], work
     assert zlib.crc32(b"") == 0  # (the fake chunks carry CRC 0: no CRC to compute)
+
+
+def test_a_schema_of_twenty_thousand_fields_exports_whole(tmp_path):
+    """mcap-ros2-support's parser checked duplicate names with list.count per name (quadratic);
+    pkg_mcap.export makes the check a count by Counter: the same refusals, in linear time."""
+    from mcap_ros2._vendor.rosidl_adapter.parser import parse_message_string
+    from pkg_mcap import export  # noqa: F401 - applies the linear check
+
+    fields = 20_000
+    path = tmp_path / "wide.mcap"
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema("x/msg/Wide", "ros2msg", "\n".join(
+            f"float64 f{i}" for i in range(fields)).encode())
+        channel = writer.register_channel("/wide", "cdr", schema)
+        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack(
+            f"<{fields}d", *range(fields)), 1)
+        writer.finish()
+    done = subprocess.run([sys.executable, "-m", "pkg_mcap.bag_tools", "export", str(path),
+                           "--csv", str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr
+    header, row = (tmp_path / "out" / "wide.csv").read_text().splitlines()
+    assert header.split(",")[1:4] == ["f0", "f1", "f2"] and len(header.split(",")) == 20_001
+    assert row.split(",")[-1] == repr(float(fields - 1))
+    with pytest.raises(ValueError, match="duplicate names: x"):
+        parse_message_string("a", "B", "float64 x\nint8 y\nfloat64 x\n")
+    with pytest.raises(ValueError, match="duplicate names: K"):
+        parse_message_string("a", "B", "int8 K=1\nint8 K=2\n")
