@@ -9,7 +9,9 @@ process tree (this process with the client and scheduler, nannies, workers), sam
 0.1 s, during the 400-point sweep of 20 s points (what one point's trajectory costs a worker)
 and during a 10,000-point sweep of 0.05 s points (what the number of points costs: futures,
 rows, points.jsonl; a worker keeps no trajectory between points). ``--no-memory`` skips the
-second."""
+second. ``--huge``: a 10^6-point sweep of 0.05 s runs against a 10^4-point one, each run
+until its first progress line and 20 s more: the time to that line and the peak RSS (the grid
+and the tasks are generated as they are submitted, so neither grows with the grid)."""
 
 from __future__ import annotations
 
@@ -143,6 +145,49 @@ def main(points: int = 400, serial_points: int = 30) -> None:
         memory_of_many_points()
     if "--map" in sys.argv:
         map_of_many_points()
+    if "--huge" in sys.argv:
+        huge_sweeps()
+
+
+def first_line_of(points: int, folder: Path, run_on: float = 20.0) -> tuple[float, float]:
+    """(seconds to the first progress line, peak RSS of the process tree [MiB]) of
+    scripts/sweep.sh over ``points`` points of 0.05 s runs, stopped ``run_on`` s later."""
+    import signal
+    import subprocess
+
+    side = round(points ** 0.5)
+    args = [sys.executable, "-m", "pkg_bringup.sweep", "--laws", "slotine_li", "--vary",
+            f"controller:model_scale=0.3:1.5:{side}", "--vary",
+            f"plant:friction_scale=0:2:{points // side}", "--scenario", "friction",
+            "--duration", "0.05", "--settle", "0.0", "--out", str(folder)]
+    with PeakMemory() as peak:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                text=True)
+        first = None
+        for line in proc.stdout:
+            if line.startswith("["):
+                first = time.perf_counter() - t0
+                break
+        deadline = time.perf_counter() + run_on
+        while time.perf_counter() < deadline and proc.poll() is None:
+            proc.stdout.readline()
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=120)
+    return first, peak.peak / 2**20
+
+
+def huge_sweeps() -> None:
+    found = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for points in (10_000, 1_000_000):
+            found[points] = first_line_of(points, Path(tmp) / str(points))
+            print(f"{points:,}-point sweep of 0.05 s runs: first progress line after "
+                  f"{found[points][0]:.1f} s, peak RSS of the process tree "
+                  f"{found[points][1]:,.0f} MiB (to 20 s after that line)")
+    (t_small, m_small), (t_large, m_large) = found[10_000], found[1_000_000]
+    print(f"10^6 against 10^4 points: first line x{t_large / t_small:.2f}, peak RSS "
+          f"x{m_large / m_small:.2f} (100x the points)")
 
 
 if __name__ == "__main__":

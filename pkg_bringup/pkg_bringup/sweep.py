@@ -19,6 +19,7 @@ computes only the missing ones. DIR gets results.csv, a map per law and report.m
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import sys
@@ -66,11 +67,40 @@ class Axis:
         return Axis(name, tuple(np.linspace(start, stop, count).tolist()))
 
 
+def iter_grid(axes):
+    """Every point of the full grid, generated as asked (the last axis fastest): a grid of
+    10^7 points is never built."""
+    names = [axis.name for axis in axes]
+    for values in itertools.product(*(axis.values for axis in axes)):
+        yield dict(zip(names, values))
+
+
 def grid(axes) -> list[dict]:
-    points = [{}]
-    for axis in axes:
-        points = [{**p, axis.name: v} for p in points for v in axis.values]
-    return points
+    return list(iter_grid(axes))
+
+
+def grid_size(axes) -> int:
+    return math.prod(len(axis.values) for axis in axes)
+
+
+class GridIndex:
+    """A point's position in :func:`iter_grid` order, from its axis values (a finished point
+    is a number, not a key: a resumed 10^6-point sweep keeps a set of ints)."""
+
+    def __init__(self, spec):
+        self.laws = {law: k for k, law in enumerate(spec.laws)}
+        self.positions = [{repr(float(v)): k for k, v in enumerate(a.values)} for a in spec.axes]
+        self.names = [a.name for a in spec.axes]
+        self.size = grid_size(spec.axes)
+
+    def __call__(self, law: str, point: dict) -> int | None:
+        index = 0
+        for name, positions in zip(self.names, self.positions):
+            k = positions.get(repr(float(point[name])))
+            if k is None:
+                return None
+            index = index * len(positions) + k
+        return self.laws[law] * self.size + index
 
 
 @dataclass(frozen=True)
@@ -264,17 +294,16 @@ def check_workers(client) -> None:
                               "worker: pip install -e ./pkg_* from this checkout)")
 
 
-def _key(law: str, point: dict) -> str:
-    return json.dumps([law, sorted((k, repr(float(v))) for k, v in point.items())])
-
-
-def _batches(tasks: list, workers: int) -> list:
-    """Tasks of a few points (a point takes 0.3-0.7 s): Dask's cost per task is milliseconds,
-    and small tasks at the end keep both cores busy. About 32 tasks per worker, at most 16
-    points each (with 8 tasks per worker, 400 points ran at 1.71x the serial loop against
-    the machine's 1.92x: the last, long batches left a core idle)."""
-    size = min(16, max(1, math.ceil(len(tasks) / (32 * max(1, workers)))))
-    return [tasks[i:i + size] for i in range(0, len(tasks), size)]
+def _batches(tasks, count: int, workers: int):
+    """``count`` tasks in batches of a few points, as the tasks are generated (a point takes
+    0.3-0.7 s): Dask's cost per task is milliseconds, and small tasks at the end keep both
+    cores busy. About 32 tasks per worker, at most 16 points each (with 8 tasks per worker,
+    400 points ran at 1.71x the serial loop against the machine's 1.92x: the last, long
+    batches left a core idle)."""
+    size = min(16, max(1, math.ceil(count / (32 * max(1, workers)))))
+    tasks = iter(tasks)
+    while batch := list(itertools.islice(tasks, size)):
+        yield batch
 
 
 IN_FLIGHT = 4  # batches per worker submitted ahead: the rest wait, unresolved, in the client
@@ -305,7 +334,8 @@ def _submitted(client, spec: Spec, batches: list, workers: int):
         yield rows
 
 
-def load_done(out: Path, spec: Spec) -> dict:
+def load_done(out: Path, spec: Spec) -> set:
+    """The grid positions (:class:`GridIndex`) of the points DIR/points.jsonl holds."""
     spec_file = out / "sweep.json"
     if spec_file.exists():
         if json.loads(spec_file.read_text()) != spec.as_dict():
@@ -314,17 +344,25 @@ def load_done(out: Path, spec: Spec) -> dict:
     else:
         make_dirs(out)
         write_text(out, spec_file, json.dumps(spec.as_dict(), indent=1))
-    done = {}
+    done, index = set(), GridIndex(spec)
+    for row in _kept_rows(out):
+        position = index(row["law"], row)
+        if position is not None:
+            done.add(position)
+    return done
+
+
+def _kept_rows(out: Path):
+    """The rows of DIR/points.jsonl, read line by line."""
     points = out / "points.jsonl"
-    if points.exists():
-        for line in points.read_text().splitlines():
+    if not points.exists():
+        return
+    with open(points) as handle:
+        for line in handle:
             try:
-                row = json.loads(line)
+                yield json.loads(line)
             except json.JSONDecodeError:
                 continue  # a line cut by a kill: computed again
-            point = {a.name: row[a.name] for a in spec.axes}
-            done[_key(row["law"], point)] = row
-    return done
 
 
 # Dask keeps the last 1,000 messages of each of its batched streams for its developers
@@ -367,46 +405,95 @@ def run_sweep(spec: Spec, out: Path, scheduler: str | None = None, workers: int 
               log=print) -> list[dict]:
     import os
 
-    points = grid(spec.axes)
+    first = {a.name: a.values[0] for a in spec.axes}
+    last = {a.name: a.values[-1] for a in spec.axes}
     # Every value of every axis checked before any worker starts (each with the other axes'
-    # first values), and the last point; the points themselves are resolved as they are
-    # submitted (3.3 ms each: 33 s of a 10,000-point map, all in the client before).
+    # first values), and the last point; the points themselves are generated and resolved as
+    # they are submitted (3.3 ms each: 33 s of a 10,000-point map, all in the client before;
+    # a 10^7-point grid built whole took 40 s and 2.9 GB before its first line).
     for law in spec.laws:
         for axis in spec.axes:
             for value in axis.values:
-                point_values(spec, law, {**points[0], axis.name: value})
-        point_values(spec, law, points[-1])
+                point_values(spec, law, {**first, axis.name: value})
+        point_values(spec, law, last)
     done = load_done(out, spec)
+    total = len(spec.laws) * grid_size(spec.axes)
     # Each task carries its nodes' values, resolved here: a worker needs only the packages.
-    tasks = [(law, p) for law in spec.laws for p in points if _key(law, p) not in done]
-    total = len(spec.laws) * len(points)
+    tasks = ((law, p) for k, (law, p) in enumerate(
+        (law, p) for law in spec.laws for p in iter_grid(spec.axes)) if k not in done)
     log(f"sweep: {total} points ({len(done)} kept from {out}), {spec.duration} s each")
-    if tasks:
+    if len(done) < total:
         workers = workers or os.cpu_count() or 1
         client, cluster = _client(scheduler, workers)
         try:
             check_workers(client)
-            started, finished = time.monotonic(), len(done)
             nworkers = max(1, len(client.scheduler_info()["workers"]))
-            with open(out / "points.jsonl", "a") as sink:
-                for rows in _submitted(client, spec, _batches(tasks, nworkers), nworkers):
-                    for row in rows:
-                        sink.write(json.dumps(row) + "\n")
-                        done[_key(row["law"], {a.name: row[a.name] for a in spec.axes})] = row
-                    sink.flush()
-                    finished += len(rows)
-                    elapsed = time.monotonic() - started
-                    rate = (finished - (total - len(tasks))) / elapsed if elapsed > 0 else 0.0
-                    left = (total - finished) / rate if rate > 0 else float("inf")
-                    log(f"[{finished}/{total}] points done, {rate:.1f} points/s, "
-                        f"{left:.0f} s left")
+            _run_tasks(client, spec, out, tasks, total, len(done), nworkers, log)
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
-    rows = [done[_key(law, p)] for law in spec.laws for p in points]
-    write_csv(rows, spec, out / "results.csv")
-    return rows
+    return _results(spec, out)
+
+
+def _run_tasks(client, spec, out: Path, tasks, total: int, kept: int, workers: int,
+               log) -> None:
+    """Run ``tasks``; each finished row goes to points.jsonl and results.csv at once, and a
+    progress line per batch says the points left and their time on these workers."""
+    header = ["law", *(a.name for a in spec.axes), *COLUMNS]
+    results = out / "results.csv"
+    _write_rows(results, header, _kept_rows(out))  # what a resumed sweep has, first
+    started, finished = time.monotonic(), kept
+    with open_write(out, out / "points.jsonl", append=True) as sink, \
+            open_write(out, results, append=True, newline="") as table:
+        import csv
+
+        writer = csv.writer(table)
+        for rows in _submitted(client, spec, _batches(tasks, total - kept, workers),
+                               workers):
+            for row in rows:
+                sink.write(json.dumps(row) + "\n")
+                writer.writerow([_text(row.get(h)) for h in header])
+            sink.flush()
+            table.flush()
+            finished += len(rows)
+            elapsed = time.monotonic() - started
+            rate = (finished - kept) / elapsed if elapsed > 0 else 0.0
+            left = (total - finished) / rate if rate > 0 else float("inf")
+            log(f"[{finished}/{total}] points done, {rate:.1f} points/s, "
+                f"{_duration(left)} left on {workers} worker{'s' if workers > 1 else ''}")
+
+
+def _duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "? s"
+    if seconds < 600:
+        return f"{seconds:.0f} s"
+    hours = seconds / 3600
+    return f"{hours:.1f} h" if hours < 48 else f"{hours / 24:.1f} days"
+
+
+def _results(spec, out: Path) -> list[dict]:
+    """Every row, in grid order: results.csv rewritten so (the rows of a finished sweep are
+    held here, after the cluster is gone), and returned for the report."""
+    index, rows = GridIndex(spec), {}
+    for row in _kept_rows(out):
+        position = index(row["law"], row)
+        if position is not None:
+            rows[position] = row
+    ordered = [rows[k] for k in sorted(rows)]
+    write_csv(ordered, spec, out / "results.csv")
+    return ordered
+
+
+def _write_rows(path: Path, header: list, rows) -> None:
+    import csv
+
+    with open_write(path.parent, path, newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([_text(row.get(h)) for h in header])
 
 
 def _text(value) -> str:
@@ -420,14 +507,7 @@ def _text(value) -> str:
 
 
 def write_csv(rows: list, spec: Spec, path: Path) -> None:
-    import csv
-
-    header = ["law", *(a.name for a in spec.axes), *COLUMNS]
-    with open_write(path.parent, path, newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(header)
-        for row in rows:
-            writer.writerow([_text(row.get(h)) for h in header])
+    _write_rows(path, ["law", *(a.name for a in spec.axes), *COLUMNS], rows)
 
 
 def _mark(text: str) -> tuple[float, str]:

@@ -253,3 +253,27 @@ def test_the_cluster_keeps_only_a_few_of_the_messages_it_sent():
     finally:
         client.close()
         cluster.close()
+
+
+def test_a_huge_grid_is_generated_as_it_is_submitted():
+    """A 10^7-point grid is never built: the points come from a generator, the batches are
+    taken from it a few at a time, and a finished point is its position in the grid."""
+    import itertools
+
+    from pkg_bringup.sweep import GridIndex, _batches, grid_size, iter_grid
+
+    axes = (Axis("controller:model_scale", tuple(np.linspace(0.3, 1.5, 10_000).tolist())),
+            Axis("plant:friction_scale", tuple(np.linspace(0.0, 2.0, 1_000).tolist())))
+    assert grid_size(axes) == 10_000_000
+    points = iter_grid(axes)
+    first = list(itertools.islice(points, 3))
+    assert first[1] == {"controller:model_scale": 0.3, "plant:friction_scale": 2.0 / 999}
+    batches = _batches(((("slotine_li", p) for p in iter_grid(axes))), 10_000_000, 2)
+    assert len(next(batches)) == 16 and len(next(batches)) == 16
+    spec = Spec(("slotine_li", "fpt_svd"), axes, "friction", 0.05, 0.0, 1.0)
+    index = GridIndex(spec)
+    assert index("slotine_li", first[2]) == 2
+    assert index("fpt_svd", {"controller:model_scale": 1.5, "plant:friction_scale": 2.0}) == \
+        2 * 10_000_000 - 1
+    assert index("fpt_svd", {"controller:model_scale": 0.31, "plant:friction_scale": 0.0}) \
+        is None  # not a value of the axis

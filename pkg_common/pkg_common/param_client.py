@@ -2,7 +2,8 @@
 
     python -m pkg_common.param_client NODE NAME:=VALUE [NAME:=VALUE ...] [--timeout S]
 
-VALUE is read as YAML (``fpt_svd``, ``20.0``, ``[1.0, 2.0, 3.0]``, ``true``). Only a node's
+VALUE is read as rcl reads ``-p NAME:=VALUE`` (:mod:`pkg_common.rcl_yaml`: ``fpt_svd``,
+``20.0``, ``1e308`` a float, ``[1.0, 2.0, 3.0]``, ``true``). Only a node's
 live parameters change while it runs (docs/parameters.md); the others are read-only and rcl
 refuses them. Exits 0 when every change was accepted, 1 with the node's reason, one line per
 refused change, 3 when the node did not answer.
@@ -14,11 +15,11 @@ import argparse
 import sys
 
 import rclpy
-import yaml
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
+from . import rcl_yaml
 from .domains import stale_ports_warning
 from .runner import set_default_environment
 from .scripts import script_name
@@ -28,7 +29,10 @@ def parse_assignment(text: str) -> Parameter:
     if ":=" not in text:
         raise argparse.ArgumentTypeError(f"'{text}' is not NAME:=VALUE")
     name, raw = text.split(":=", 1)
-    value = yaml.safe_load(raw)
+    try:
+        value = rcl_yaml.loads(raw) if raw.strip() else ""
+    except rcl_yaml.YamlError as err:
+        raise argparse.ArgumentTypeError(f"'{text}': not a YAML value ({err})") from None
     if isinstance(value, list) and value and all(isinstance(v, (int, float)) for v in value) \
             and any(isinstance(v, float) for v in value):
         value = [float(v) for v in value]

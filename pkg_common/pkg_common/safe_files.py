@@ -63,11 +63,13 @@ def target(folder, path, create_dirs: bool = True) -> Path:
     return full
 
 
-def open_write(folder, path, binary: bool = False, exclusive: bool = False, **kwargs):
-    """``path`` (inside ``folder``) opened for writing, truncated; a link there is refused."""
+def open_write(folder, path, binary: bool = False, exclusive: bool = False,
+               append: bool = False, **kwargs):
+    """``path`` (inside ``folder``) opened for writing, truncated (or new with
+    ``exclusive``, or added to with ``append``); a link there is refused."""
     where = target(folder, path)
     flags = os.O_WRONLY | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC
-    flags |= os.O_EXCL if exclusive else os.O_TRUNC
+    flags |= os.O_EXCL if exclusive else os.O_APPEND if append else os.O_TRUNC
     try:
         fd = os.open(where, flags, 0o644)
     except OSError as err:
@@ -78,7 +80,8 @@ def open_write(folder, path, binary: bool = False, exclusive: bool = False, **kw
     if not stat.S_ISREG(os.fstat(fd).st_mode):
         os.close(fd)
         raise LinkRefused(f"{where} is not a regular file; refusing to write to it")
-    return os.fdopen(fd, "wb" if binary else "w", **kwargs)
+    return os.fdopen(fd, ("ab" if binary else "a") if append else "wb" if binary else "w",
+                     **kwargs)
 
 
 def write_text(folder, path, text: str) -> Path:
