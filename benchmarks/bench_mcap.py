@@ -100,14 +100,13 @@ def synthetic_run(folder: Path, duration: float = 20.0) -> None:
 
 def hostile_shapes(folder: Path) -> dict:
     """name -> (small file, large file, the command that reads it): the shapes of issue 34."""
-    import struct
 
     import lz4.frame
     import zstandard
     from mcap.writer import CompressionType, Writer
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pkg_mcap" / "test"))
-    from test_hostile_bags import chunk_record, fake_chunks, footer, header
+    from test_hostile_bags import chunk_record, fake_chunks, footer, header, wide_message
 
     def zeros(mib: int, declared: int | None = None) -> bytes:
         squeeze = zstandard.ZstdCompressor().compressobj()
@@ -126,20 +125,6 @@ def hostile_shapes(folder: Path) -> dict:
         writer.finish()
         return stream.getvalue()
 
-    def wide(fields: int) -> bytes:
-        from io import BytesIO
-
-        stream = BytesIO()
-        writer = Writer(stream)
-        writer.start(profile="ros2", library="bench")
-        schema = writer.register_schema("x/msg/Wide", "ros2msg", "\n".join(
-            f"float64 f{i}" for i in range(fields)).encode())
-        channel = writer.register_channel("/wide", "cdr", schema)
-        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack(
-            f"<{fields}d", *range(fields)), 1)
-        writer.finish()
-        return stream.getvalue()
-
     lz4_liar = [header() + chunk_record(b"", "lz4", lz4.frame.compress(bytes(n << 20)), 100)
                 + footer() for n in (150, 300)]
     shapes = {"zstd chunk honestly declaring 64 / 128 MiB of zeros": [zeros(64), zeros(128)],
@@ -150,7 +135,8 @@ def hostile_shapes(folder: Path) -> dict:
                                                               many(3_000_000)],
               "damage, then 10,000 / 20,000 fake chunk headers": [fake_chunks(10_000),
                                                                   fake_chunks(20_000)],
-              "one message of 20,000 / 40,000 float64 fields": [wide(20_000), wide(40_000)]}
+              "one message of 20,000 / 40,000 float64 fields": [wide_message(20_000),
+                                                                  wide_message(40_000)]}
     out = {}
     for k, (name, (small, large)) in enumerate(shapes.items()):
         paths = []

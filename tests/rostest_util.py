@@ -205,3 +205,33 @@ def set_aside_while_behind(attempt, plant_late_pct, attempts: int = 3) -> None:
             print(set_aside[-1], file=sys.stderr)
     raise AssertionError("the machine did not keep real time in any attempt that failed:\n"
                          + "\n".join(set_aside))
+
+
+def rosbags_sqlite_bag(folder, count: int, state, chatter_every: int = 1):
+    """A SQLite3 bag written by rosbags (not ours): ``count`` JointState messages on
+    /joint_states, ``state(n)`` -> (names, position, velocity, effort) of the n-th, stamped
+    n ms, and a std_msgs/String "hi n" on /chatter every ``chatter_every`` of them."""
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = store.types
+    with Writer(folder, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
+        states = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState",
+                                       typestore=store)
+        chatter = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        for n in range(count):
+            names, position, velocity, effort = state(n)
+            header = types["std_msgs/msg/Header"](
+                stamp=types["builtin_interfaces/msg/Time"](sec=0, nanosec=n * 1_000_000),
+                frame_id="")
+            msg = types["sensor_msgs/msg/JointState"](
+                header=header, name=list(names), position=np.array(position, dtype=float),
+                velocity=np.array(velocity, dtype=float), effort=np.array(effort, dtype=float))
+            writer.write(states, n * 1_000_000,
+                         store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
+            if n % chatter_every == 0:
+                writer.write(chatter, n * 1_000_000, store.serialize_cdr(
+                    types["std_msgs/msg/String"](data=f"hi {n}"), "std_msgs/msg/String"))
+    return folder

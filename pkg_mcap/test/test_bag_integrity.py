@@ -341,27 +341,10 @@ def test_a_sqlite_bag_written_by_rosbags_is_read_and_exported(tmp_path):
     """rosbag2's other storage (storage_identifier: sqlite3), written by rosbags' Writer."""
     import csv
 
-    import numpy as np
-    from rosbags.rosbag2 import StoragePlugin
-    from rosbags.rosbag2 import Writer as RosbagsWriter
-    from rosbags.typesys import Stores, get_typestore
+    from rostest_util import rosbags_sqlite_bag
 
-    store = get_typestore(Stores.ROS2_JAZZY)
-    state, header = store.types["sensor_msgs/msg/JointState"], store.types["std_msgs/msg/Header"]
-    stamp, text = store.types["builtin_interfaces/msg/Time"], store.types["std_msgs/msg/String"]
-    folder = tmp_path / "sqlite"
-    with RosbagsWriter(folder, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        states = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState",
-                                       typestore=store)
-        chatter = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
-        for n in range(50):
-            msg = state(header=header(stamp=stamp(sec=0, nanosec=n * 1_000_000), frame_id=""),
-                        name=["a", "b"], position=np.array([n / 3, -2.5]),
-                        velocity=np.array([], dtype=float), effort=np.array([], dtype=float))
-            writer.write(states, n * 1_000_000,
-                         store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
-            writer.write(chatter, n * 1_000_000,
-                         store.serialize_cdr(text(data=f"hi {n}"), "std_msgs/msg/String"))
+    folder = rosbags_sqlite_bag(tmp_path / "sqlite", 50,
+                                lambda n: (["a", "b"], [n / 3, -2.5], [], []))
     out = bag_tools("info", folder)
     assert out.returncode == 0 and "Storage id:        sqlite3" in out.stdout
     assert "Messages:          100" in out.stdout and "State:             complete" in out.stdout

@@ -13,8 +13,9 @@ import lz4.frame
 import pytest
 import zstandard
 from mcap.writer import CompressionType, Writer
-from pkg_mcap import mcap_file
 from pkg_mcap.mcap_file import MCAP_MAGIC, read_mcap
+
+from pkg_mcap import mcap_file
 
 MiB = 1 << 20
 
@@ -80,7 +81,7 @@ def many_small_messages(path, count: int):
         writer.start(profile="", library="test")
         schema = writer.register_schema("x", "ros2msg", b"")
         channel = writer.register_channel("/x", "cdr", schema)
-        for n in range(count):
+        for _ in range(count):
             writer.add_message(channel, 5, b"\x00\x01\x00\x00", 5, sequence=0)
         writer.finish()
 
@@ -146,23 +147,32 @@ def test_the_search_after_damage_is_linear_in_the_files_size(tmp_path):
     assert zlib.crc32(b"") == 0  # (the fake chunks carry CRC 0: no CRC to compute)
 
 
+def wide_message(fields: int) -> bytes:
+    """An MCAP file of one message whose schema has ``fields`` float64 fields (0, 1, ...)."""
+    from io import BytesIO
+
+    stream = BytesIO()
+    writer = Writer(stream)
+    writer.start(profile="ros2", library="test")
+    schema = writer.register_schema("x/msg/Wide", "ros2msg", "\n".join(
+        f"float64 f{i}" for i in range(fields)).encode())
+    channel = writer.register_channel("/wide", "cdr", schema)
+    writer.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack(
+        f"<{fields}d", *range(fields)), 1)
+    writer.finish()
+    return stream.getvalue()
+
+
 def test_a_schema_of_twenty_thousand_fields_exports_whole(tmp_path):
     """mcap-ros2-support's parser checked duplicate names with list.count per name (quadratic);
     pkg_mcap.export makes the check a count by Counter: the same refusals, in linear time."""
     from mcap_ros2._vendor.rosidl_adapter.parser import parse_message_string
+
     from pkg_mcap import export  # noqa: F401 - applies the linear check
 
     fields = 20_000
     path = tmp_path / "wide.mcap"
-    with open(path, "wb") as stream:
-        writer = Writer(stream)
-        writer.start(profile="ros2", library="test")
-        schema = writer.register_schema("x/msg/Wide", "ros2msg", "\n".join(
-            f"float64 f{i}" for i in range(fields)).encode())
-        channel = writer.register_channel("/wide", "cdr", schema)
-        writer.add_message(channel, 1, b"\x00\x01\x00\x00" + struct.pack(
-            f"<{fields}d", *range(fields)), 1)
-        writer.finish()
+    path.write_bytes(wide_message(fields))
     done = subprocess.run([sys.executable, "-m", "pkg_mcap.bag_tools", "export", str(path),
                            "--csv", str(tmp_path / "out")], capture_output=True, text=True,
                           timeout=300)

@@ -8,10 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 import yaml
-from rostest_util import run_module
+from rostest_util import rosbags_sqlite_bag, run_module
 
 ROOT = Path(__file__).resolve().parents[2]
 TALKER = ROOT.parent / "shared" / "realbags" / "talker"
@@ -24,27 +23,10 @@ def tool(*args, module="pkg_mcap.bag_tools"):
 
 @pytest.fixture(scope="module")
 def sqlite_bag(tmp_path_factory):
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    state, header = store.types["sensor_msgs/msg/JointState"], store.types["std_msgs/msg/Header"]
-    stamp, text = store.types["builtin_interfaces/msg/Time"], store.types["std_msgs/msg/String"]
     folder = tmp_path_factory.mktemp("db3") / "bag"
-    with Writer(folder, version=9, storage_plugin=StoragePlugin.SQLITE3) as writer:
-        states = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState",
-                                       typestore=store)
-        chatter = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
-        for n in range(300):
-            msg = state(header=header(stamp=stamp(sec=0, nanosec=n * 1_000_000), frame_id=""),
-                        name=["pendulum_1", "pendulum_2", "cart"],
-                        position=np.array([0.6 - n * 1e-3, -0.4, 0.0]),
-                        velocity=np.zeros(3), effort=np.zeros(3))
-            writer.write(states, n * 1_000_000,
-                         store.serialize_cdr(msg, "sensor_msgs/msg/JointState"))
-            if n % 3 == 0:
-                writer.write(chatter, n * 1_000_000, store.serialize_cdr(
-                    text(data=f"hi {n}"), "std_msgs/msg/String"))
+    rosbags_sqlite_bag(folder, 300, lambda n: (["pendulum_1", "pendulum_2", "cart"],
+                                               [0.6 - n * 1e-3, -0.4, 0.0], [0.0] * 3,
+                                               [0.0] * 3), chatter_every=3)
     return folder
 
 
