@@ -14,7 +14,8 @@ import pyarrow.parquet as pq
 import pytest
 from rosbags.highlevel import AnyReader
 
-CDR_TEST = Path(__file__).resolve().parents[3] / "shared" / "realbags" / "cdr_test"
+# rosbag2's own test bag, copied from ../shared/realbags so that any clone has it
+CDR_TEST = Path(__file__).resolve().parents[2] / "tests" / "realbags" / "cdr_test"
 WIDTHS = {"int8": "int8", "uint8": "uint8", "int16": "int16", "uint16": "uint16",
           "int32": "int32", "uint32": "uint32", "int64": "int64", "uint64": "uint64",
           "float32": "float", "float64": "double", "bool": "bool", "byte": "uint8",
@@ -62,7 +63,7 @@ def rosbags_rows(topic):
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     if not CDR_TEST.is_dir():
-        pytest.fail(f"{CDR_TEST} is missing (rosbag2's test bag, in ../shared/realbags)")
+        pytest.fail(f"{CDR_TEST} is missing (rosbag2's test bag, tests/realbags)")
     out = {}
     for fmt in ("csv", "parquet"):
         folder = tmp_path_factory.mktemp(fmt)

@@ -13,7 +13,7 @@ import yaml
 from rostest_util import rosbags_sqlite_bag, run_module
 
 ROOT = Path(__file__).resolve().parents[2]
-TALKER = ROOT.parent / "shared" / "realbags" / "talker"
+TALKER = ROOT / "tests" / "realbags" / "talker"  # rosbag2's own, copied into the repository
 
 
 def tool(*args, module="pkg_mcap.bag_tools"):
