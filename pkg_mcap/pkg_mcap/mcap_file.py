@@ -27,6 +27,7 @@ messages: mcap's StreamReader stops at the first bad byte and checks no CRC.
 
 from __future__ import annotations
 
+import itertools
 import os
 import struct
 import zlib
@@ -191,14 +192,18 @@ def _parse(opcode: int, body: bytes):
 _MASK = (1 << 64) - 1
 
 
+_FOLD = 1 << 16  # entries hashed and summed at a time (bounded memory, C-level speed)
+
+
 def _entry_sum(entries) -> tuple[int, int]:
     """(count, sum of the entries' hashes): a message index's (log time, offset) pairs as a
     multiset in constant memory, to compare with the messages a chunk holds."""
     count = total = 0
-    for entry in entries:
-        total = (total + hash(entry)) & _MASK
-        count += 1
-    return count, total
+    entries = iter(entries)
+    while batch := list(itertools.islice(entries, _FOLD)):
+        total += sum(map(hash, batch))
+        count += len(batch)
+    return count, total & _MASK
 
 
 def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict,
@@ -225,9 +230,13 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict,
                 counted.add(channel_id, log_time, publish_time)
             at = where.get(channel_id)
             if at is None:
-                at = where[channel_id] = [0, 0]
-            at[0] += 1
-            at[1] = (at[1] + hash((log_time, pos - 9))) & _MASK
+                at = where[channel_id] = [0, 0, []]
+            entries = at[2]
+            entries.append((log_time, pos - 9))
+            if len(entries) == _FOLD:  # summed, so that a huge chunk holds no more than this
+                at[0] += _FOLD
+                at[1] += sum(map(hash, entries))
+                entries.clear()
         elif opcode == OP_SCHEMA:
             record = _parse(opcode, data[pos:pos + length])
             schemas.setdefault(record.id, record)
@@ -240,7 +249,8 @@ def _chunk_records(data: bytes, out: list, schemas: dict, channels: dict,
     if counted is not None:
         tally.merge(counted)
     out.extend(messages)
-    return {channel_id: tuple(at) for channel_id, at in where.items()}
+    return {channel_id: (at[0] + len(at[2]), (at[1] + sum(map(hash, at[2]))) & _MASK)
+            for channel_id, at in where.items()}
 
 
 def _closing_magic(data: bytes, pos: int) -> bool:
