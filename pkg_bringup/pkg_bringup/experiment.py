@@ -34,6 +34,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pkg_common.discovery import TRANSPORT_VARIABLE
 from pkg_common.domains import (
     DomainBusy,
     DomainLock,
@@ -145,6 +146,11 @@ class Stopped(Exception):
 
 
 REALTIME_DRAIN_PERIOD = 0.002  # [s] the recorder's drain period in realtime runs
+# In realtime the nodes that only listen take the graph's messages by UDP, not shared memory
+# (pkg_common.discovery): a stopped one cannot make the writers wait, it loses messages instead
+# (and the run fails naming it). Lockstep keeps shared memory: its loop waits anyway.
+OBSERVERS = ("recorder", "live_view")
+OBSERVER_ENVIRONMENT = {TRANSPORT_VARIABLE: "udp"}
 
 
 def build_commands(scenario: str, law: str, sync: str, duration: float, out: Path,
@@ -318,7 +324,8 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
                                                                      signal.SIGHUP)}
     try:
         for node in nodes:
-            node.start(env)
+            node.start(env | OBSERVER_ENVIRONMENT if sync == "realtime" and
+                       node.name in OBSERVERS else env)
         while plant.proc.poll() is None:
             for node in nodes[:-1]:
                 if node.proc.poll() is not None:

@@ -110,4 +110,25 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
             if count:
                 reasons.append(f"{count} message(s) on {topic} refused from a second "
                                "publisher")
+    if stalls := recorder_stalls(logs):
+        reasons.append(f"the recorder did not run for {max(stalls):.2f} s "
+                       f"({len(stalls)} time(s)), nothing lost")
     return Verdict("degraded" if reasons else "ok", reasons, quality)
+
+
+def recorder_stalls(logs: Path) -> list[float]:
+    """[s] each stall the recorder logged (pkg_mcap.recorder_node)."""
+    from pkg_common.names import RECORDER_STALLED as STALLED
+
+    try:
+        text = (logs / "recorder.log").read_text(errors="replace")
+    except OSError:
+        return []
+    found = []
+    for line in text.splitlines():
+        if STALLED in line:
+            try:
+                found.append(float(line.split(STALLED, 1)[1].split()[0]))
+            except (IndexError, ValueError):
+                continue
+    return found

@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -273,3 +274,34 @@ def test_a_full_disk_stops_the_recorder_in_one_line_and_keeps_what_was_written(t
         assert no_process_left(out)
     finally:
         subprocess.run(["umount", str(small)], check=True)
+
+
+def test_a_recorder_stopped_in_realtime_does_not_hold_the_loop_and_is_named(tmp_path):
+    """Observers take the graph's messages by UDP in realtime (pkg_common.discovery): a
+    recorder SIGSTOPped for 3 s held the controller's commands for 2.0 s (an outage) and made
+    the plant late in 28 % of its periods when it read from shared memory. Now the loop runs
+    on, the bag loses nothing (the writers' histories hold 10 s), and the verdict names the
+    recorder."""
+    def attempt(out):
+        proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
+                         "--sync", "realtime", "--duration", 8)
+        wait_started(out, proc)
+        recorder = node_pid(out, "pkg_mcap.recorder_node")
+        os.kill(recorder, signal.SIGSTOP)
+        try:
+            threading.Event().wait(3.0)  # the stall under test, not a synchronisation
+        finally:
+            os.kill(recorder, signal.SIGCONT)
+        return out, *finish(proc)
+
+    def check(out, code, err):
+        assert code == 0, err
+        line = verdict(err)
+        assert "the recorder did not run for 3." in line, line
+        gap = float(err.split("/joint_commands: ")[1].split("longest gap between messages ")[1]
+                    .split(" ms")[0])
+        assert gap < 1000, err  # 2,001 ms when the recorder's reader held the writers
+        counts = read_bag(out).counts()
+        assert counts["/joint_states"] == 8000 and "Traceback" not in err
+
+    kept_real_time(attempt, check, tmp_path)

@@ -38,3 +38,33 @@ def test_a_finished_run_whose_plant_fell_behind_is_degraded_by_the_machine(tmp_p
     behind = judge(0, "", logs_with(tmp_path, 40.0))
     assert behind.kind == "degraded" and len(behind.reasons) == 1
     assert "did not keep real time" in behind.reasons[0]
+
+
+def test_a_recorder_that_did_not_run_is_named(tmp_path):
+    """The recorder logs each time it did not run for long (stopped, starved); a run that
+    finished with every message is then degraded, naming the recorder."""
+    logs = logs_with(tmp_path, 0.3)
+    (logs / "recorder.log").write_text(
+        "[WARN] [1.0] [recorder]: recorder: did not run for 3.004 s (stopped, or starved of "
+        "CPU); messages ...\n[WARN] [2.0] [recorder]: recorder: did not run for 0.512 s "
+        "(stopped, or starved of CPU); messages ...\n")
+    named = judge(0, "", logs)
+    assert named.kind == "degraded"
+    assert named.reasons == ["the recorder did not run for 3.00 s (2 time(s)), nothing lost"]
+
+
+def test_an_observer_in_realtime_reads_by_udp_alone(tmp_path, monkeypatch):
+    from pkg_common import discovery
+
+    monkeypatch.setattr(discovery, "PROFILE_DIR", tmp_path / "profiles")
+    for extra in ({}, {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}):
+        own, observer = dict(extra), {**extra, discovery.TRANSPORT_VARIABLE: "udp"}
+        discovery.configure_environment(own)
+        discovery.configure_environment(observer)
+        text = open(observer[discovery.PROFILES_VARIABLE]).read()
+        assert "<type>SHM</type>" not in text and "<type>UDPv4</type>" in text
+        assert "<useBuiltinTransports>false</useBuiltinTransports>" in text
+        again = dict(observer)  # a child of the observer keeps its choice
+        discovery.configure_environment(again)
+        assert again[discovery.PROFILES_VARIABLE] == observer[discovery.PROFILES_VARIABLE]
+    assert oct((tmp_path / "profiles").stat().st_mode & 0o777) == "0o700"

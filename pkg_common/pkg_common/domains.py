@@ -23,10 +23,11 @@ import fcntl
 import os
 import random
 import re
-import stat
 import sys
 import tempfile
 from pathlib import Path
+
+from .safe_files import LinkRefused, private_dir
 
 # docs.ros.org, "About Domain ID": 0-101 are safe on Linux; above, the ports fall into the
 # ephemeral range (32768-60999) that the kernel hands to any socket. 0 is everyone's default.
@@ -111,24 +112,12 @@ class LockDirRefused(RuntimeError):
 
 
 def private_lock_dir(lock_dir: Path) -> Path:
-    """``lock_dir``, made private (0700, ours) if missing; a path there that is a link, not a
-    folder or someone else's is refused (any user can create it in /tmp
-    first, and plant a link where a lock file should be)."""
+    """``lock_dir`` made private (:func:`pkg_common.safe_files.private_dir`), or
+    LockDirRefused."""
     try:
-        os.mkdir(lock_dir, 0o700)
-    except FileExistsError:
-        pass
-    st = os.lstat(lock_dir)
-    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
-        raise LockDirRefused(f"{lock_dir} is not a folder (a link or a file); refusing to use "
-                             "it for the domain locks: remove it")
-    if st.st_uid != os.geteuid():
-        raise LockDirRefused(f"{lock_dir} belongs to uid {st.st_uid}, not to us (uid "
-                             f"{os.geteuid()}); refusing to use it for the domain locks: "
-                             "remove it")
-    if st.st_mode & 0o077:  # ours, made open by an older lab: closed again
-        os.chmod(lock_dir, 0o700)
-    return lock_dir
+        return private_dir(lock_dir, "the domain locks")
+    except LinkRefused as err:
+        raise LockDirRefused(str(err)) from None
 
 
 class DomainLock:

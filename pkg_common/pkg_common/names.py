@@ -14,5 +14,6 @@ PARAMETER_EVENTS = "/parameter_events"  # rclpy's own, every node's
 GRAPH_TOPICS = (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE, REFERENCE, INTERNALS,
                 CLOCK)
 NODES = ("plant", "controller", "disturbance", "recorder")
+RECORDER_STALLED = "recorder: did not run for"  # its log line; pkg_bringup.verdict reads it
 # what a run records: the graph, and the live parameter changes (both topics)
 RECORDED_TOPICS = (*GRAPH_TOPICS, LIVE_CHANGES, PARAMETER_EVENTS)

@@ -113,3 +113,37 @@ def save_figure(fig, path, **kwargs) -> Path:
     with open_write(path.parent, path, binary=True) as handle:
         fig.savefig(handle, format=path.suffix.lstrip(".") or "png", **kwargs)
     return path
+
+
+def private_dir(path, what: str) -> Path:
+    """``path``, made private (0700, ours) if missing, for ``what`` (e.g. 'the domain
+    locks'); a path there that is a link, not a folder, or someone else's is refused (any user
+    can create it in /tmp first, and plant links in it). Ours and open (an older lab's): closed
+    again."""
+    path = Path(path)
+    try:
+        os.mkdir(path, 0o700)
+    except FileExistsError:
+        pass
+    st = os.lstat(path)
+    if stat.S_ISLNK(st.st_mode) or not stat.S_ISDIR(st.st_mode):
+        raise LinkRefused(f"{path} is not a folder (a link or a file); refusing to use it for "
+                          f"{what}: remove it")
+    if st.st_uid != os.geteuid():
+        raise LinkRefused(f"{path} belongs to uid {st.st_uid}, not to us (uid "
+                          f"{os.geteuid()}); refusing to use it for {what}: remove it")
+    if st.st_mode & 0o077:
+        os.chmod(path, 0o700)
+    return path
+
+
+def replace_text(folder, path, text: str) -> Path:
+    """``text`` written to a new file of a random name in ``folder``, then moved onto
+    ``path``: a reader never sees half of it, and a link at ``path`` is replaced."""
+    import tempfile
+
+    fd, temporary = tempfile.mkstemp(dir=folder, prefix=".tmp-")
+    with os.fdopen(fd, "w") as handle:
+        handle.write(text)
+    os.replace(temporary, target(folder, path, False))
+    return Path(path)

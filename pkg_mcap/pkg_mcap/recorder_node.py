@@ -35,7 +35,7 @@ from datetime import datetime
 from pathlib import Path
 
 from pkg_common.messages import graph_qos
-from pkg_common.names import CLOCK, PARAMETER_EVENTS
+from pkg_common.names import CLOCK, PARAMETER_EVENTS, RECORDER_STALLED
 from pkg_common.parameters import declare
 from pkg_common.runner import EXIT_FAILURE, EXIT_OK, batch_scheduling, run_node
 from pkg_common.validation import ParameterError
@@ -58,6 +58,7 @@ RECORDER_DEPTH = 20000
 # messages a second on one topic, 20,000 in 1.3 s. A reader that overflows drops the oldest
 # without a lost event; the sequence check (SequenceCheck) still finds them.
 DRAIN_PERIOD_MAX = 0.1  # [s]
+STALL = 0.25  # [s] between two drains: the recorder did not run
 
 
 class SequenceCheck:
@@ -158,6 +159,8 @@ class RecorderNode(Node):
         self.done = Future()  # completed only when the recorder cannot go on (a full disk)
         self._write_error: OSError | None = None
         self._durable = 0  # messages on disk as of the last successful flush
+        self._last_drain = None  # monotonic time of the last drain
+        self.stalls: list[float] = []  # [s] each time the recorder did not run for long
         # A recorded topic with more publishers than this is a mixed bag (another graph or a
         # stranger in the domain): named once, and the recorder fails. 0 = any number.
         self._max_publishers = v["max_publishers"]
@@ -290,10 +293,22 @@ class RecorderNode(Node):
                 f"than the graph's {self._max_publishers}: the bag mixes their messages")
 
     def _drain_safely(self) -> None:
+        now = time.monotonic()
+        if self._last_drain is not None and now - self._last_drain > STALL:
+            self._stalled(now - self._last_drain)
+        self._last_drain = now
         try:
             self.drain()
         except OSError as err:
             self._cannot_write(err)
+
+    def _stalled(self, gap: float) -> None:
+        """The recorder did not run for ``gap`` s (stopped, or starved of CPU): said at once
+        and counted, so that the run's verdict names the recorder (pkg_bringup.verdict)."""
+        self.stalls.append(gap)
+        self.get_logger().warn(f"{RECORDER_STALLED} {gap:.3f} s (stopped, or starved of CPU); "
+                               "messages the writers no longer held are lost and named at the "
+                               "end")
 
     def _flush(self) -> None:
         try:
