@@ -320,6 +320,7 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
     started = time.monotonic()
     plant = nodes[-1]
     failed, code = "", 0
+    gone: dict[str, str] = {}  # observers that ended during the run -> why
     previous = {sig: signal.signal(sig, _raise_stopped) for sig in (signal.SIGTERM,
                                                                      signal.SIGHUP)}
     try:
@@ -328,9 +329,15 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
                        node.name in OBSERVERS else env)
         while plant.proc.poll() is None:
             for node in nodes[:-1]:
-                if node.proc.poll() is not None:
-                    raise ExperimentError(node.name, f"{exit_text(node.proc.returncode)} "
-                                          f"before the plant finished:\n{node.tail()}")
+                if node.proc.poll() is None or node.name in gone:
+                    continue
+                if node.name == "live_view":  # it only watches: the run goes on without it
+                    gone[node.name] = f"the live view {exit_text(node.proc.returncode)} " \
+                        "during the run (the bag is complete)"
+                    log(f"experiment: {gone[node.name]}")
+                    continue
+                raise ExperimentError(node.name, f"{exit_text(node.proc.returncode)} "
+                                      f"before the plant finished:\n{node.tail()}")
             try:
                 plant.proc.wait(timeout=0.2)
             except subprocess.TimeoutExpired:
@@ -357,7 +364,8 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
     codes = {n.name: n.proc.returncode if n.proc else None for n in nodes}
     # A node that failed at shutdown, the recorder first (nodes are in start order): messages
     # lost, or messages the recorder never acknowledged. The bag is incomplete.
-    broken = next((n for n in nodes if n.proc is not None and n.proc.returncode), None)
+    broken = next((n for n in nodes if n.proc is not None and n.proc.returncode
+                   and n.name not in gone), None)
     if code == 0 and broken is not None:
         failed, code = broken.name, 1
         log(f"experiment: FAILED: {broken.name} {exit_text(broken.proc.returncode)}:\n"
@@ -367,6 +375,8 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
         code = EXIT_BAD_PARAMETER
     result = RunResult(out, code, time.monotonic() - started, failed, codes)
     result.verdict = judge(code, failed, logs)
+    for reason in gone.values():
+        result.verdict.degrade(reason)
     return result
 
 

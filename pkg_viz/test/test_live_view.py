@@ -156,3 +156,32 @@ def test_view_sh_shows_a_recorded_bag_in_foxglove(ros_domain, tmp_path):
     assert seen["counts"]["/joint_states"] > 20 and seen["pairs"], seen["counts"]
     for _, q3, cart_x in seen["pairs"]:
         assert cart_x == q3
+
+
+def test_a_killed_live_view_degrades_the_run_and_never_ends_it(ros_domain, tmp_path):
+    """The live view only watches: SIGKILLed mid-run (it once ended the whole run, `failed:
+    live_view failed`), the run goes on to its end with a complete bag, and its verdict names
+    the live view."""
+    import signal
+
+    from pkg_mcap.reader import read_bag
+
+    port = free_port()
+    out = tmp_path / "run"
+    run = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--scenario",
+                            "friction", "--law", "fpt_svd", "--duration", "20", "--out",
+                            str(out), "--view", str(port)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        wait_until(lambda: listening(port) or run.poll() is not None, 60, "the live view")
+        found = subprocess.run(["pgrep", "-f", f"live_view_node.*port:={port}"],
+                               capture_output=True, text=True)
+        os.kill(int(found.stdout.split()[0]), signal.SIGKILL)
+        _, err = run.communicate(timeout=240)
+    finally:
+        run.kill()
+    assert run.returncode == 0, err
+    assert "experiment: the live view was killed by SIGKILL during the run" in err
+    verdict = [line for line in err.splitlines() if line.startswith("experiment: degraded")]
+    assert verdict and "the live view was killed by SIGKILL" in verdict[0], err
+    assert read_bag(out).counts()["/joint_states"] == 20000 and "Traceback" not in err
