@@ -305,3 +305,25 @@ def test_a_recorder_stopped_in_realtime_does_not_hold_the_loop_and_is_named(tmp_
         assert counts["/joint_states"] == 8000 and "Traceback" not in err
 
     kept_real_time(attempt, check, tmp_path)
+
+
+def test_a_plant_stopped_in_realtime_names_itself_not_its_inputs(tmp_path):
+    """SIGSTOP of the plant for 2 s in realtime once failed as `/joint_commands silent for
+    2.001 s`: the plant, on resuming, now sees its own gap first and names itself."""
+    out = tmp_path / "run"
+    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
+                     "--sync", "realtime", "--duration", 8)
+    wait_started(out, proc)
+    threading.Event().wait(1.0)  # into the loop: "starting" is logged before its first period
+    plant = node_pid(out, "pkg_plant.plant_node")
+    os.kill(plant, signal.SIGSTOP)
+    try:
+        threading.Event().wait(2.0)  # the stall under test, not a synchronisation
+    finally:
+        os.kill(plant, signal.SIGCONT)
+    code, err = finish(proc)
+    assert code == 1, err
+    line = verdict(err)
+    assert line.startswith("experiment: failed: the plant itself did not run for 2."), line
+    assert "/joint_commands silent" not in line and "Traceback" not in err
+    assert no_process_left(out)

@@ -179,7 +179,11 @@ class PlantNode(Node):
             self._advance(*self.plant.take_lockstep_inputs())
 
     def _realtime_loop(self) -> None:
+        """One step per period of wall time. A gap of its own longer than the inputs' outage
+        limit (the plant stopped, or starved) is the plant's failure, named as such: its
+        inputs were silent only because it did not listen."""
         period = self.settings.dt_ns
+        self._own_gap_limit_ns = round(self.settings.outage_limit * 1e9)
         start = previous = time.perf_counter_ns()
         while not self._stop.is_set():
             deadline = start + (self.plant.step + 1) * period
@@ -187,6 +191,13 @@ class PlantNode(Node):
             if remaining > 0:
                 self._stop.wait(remaining / 1e9)  # rate keeping, not synchronisation
             now = time.perf_counter_ns()
+            if now - previous > self._own_gap_limit_ns:  # before the inputs are judged
+                self._finish(EXIT_FAILURE, (
+                    f"the plant itself did not run for {(now - previous) / 1e9:.3f} s at "
+                    f"t={self.plant.step * period / 1e9:.3f} s (stopped, or starved of CPU), "
+                    f"longer than outage_limit={self.settings.outage_limit} s: the run's "
+                    "timing is lost"))
+                return
             self.periods.record(now - previous, now - deadline)
             previous = now
             drive, disturbance, events = self.plant.realtime_inputs(time.monotonic_ns())
