@@ -154,7 +154,10 @@ class LiveViewNode(Node):
         self.get_logger().info(f"live_view: {self.bridge.scenes} scenes sent, "
                                f"{usage.ru_utime + usage.ru_stime:.2f} s of CPU; "
                                f"{self.bridge.undecodable} messages not decoded, "
-                               f"{self.refused_from_clients} from clients refused")
+                               + (f"{self.refused_from_clients} from clients refused"
+                                  if self._values["allow_publish"] else "clients' publishing "
+                                  "not offered (the server refuses it before this node sees "
+                                  "it, uncounted)"))
 
 
 def own_process(context) -> LiveViewNode:
