@@ -26,6 +26,7 @@ from pathlib import Path
 
 from pkg_analysis.analyze import analyse, analyse_run
 from pkg_analysis.metrics import SETTLE
+from pkg_common.safe_files import write_text
 from pkg_common.scripts import script_name
 
 from pkg_analysis import claims, report
@@ -152,7 +153,8 @@ def _run_plan(args, plan, laws, compose, pool) -> int:
                    "\n")
     if failed:
         header += "\nRuns that failed: " + ", ".join(p.name for p in failed) + "\n"
-    report_path.write_text(text.replace("## Metrics", header + "\n## Metrics", 1))
+    write_text(report_path.parent, report_path,
+               text.replace("## Metrics", header + "\n## Metrics", 1))
     print(claims.markdown(results, args.settle))
     print(f"report: {report_path}; {len(plan)} runs in {time.monotonic() - started:.0f} s")
     return 1 if failed else 0

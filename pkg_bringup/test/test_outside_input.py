@@ -149,6 +149,16 @@ def test_a_link_as_out_or_where_a_log_goes_is_refused(tmp_path):
     assert done.returncode == 2, done.stderr
     assert "provenance.json is a symbolic link; refusing" in done.stderr
     assert "Traceback" not in done.stderr and victim.read_text() == "precious\n"
+    out = tmp_path / "status"
+    (out / "logs").mkdir(parents=True)
+    for node in ("plant", "controller"):  # the nodes' own status files, planted as links
+        (out / "logs" / f"{node}.status.json").symlink_to(victim)
+    done = script("run_experiment.sh", "--scenario", "exact", "--law", "fpt_svd",
+                  "--duration", 0.3, "--out", out)
+    for node in ("plant", "controller"):
+        log = (out / "logs" / f"{node}.log").read_text()
+        assert f"{node}.status.json is a symbolic link; refusing" in log, log
+    assert "Traceback" not in done.stderr and victim.read_text() == "precious\n"
 
 
 @pytest.mark.parametrize("case, change, line", [

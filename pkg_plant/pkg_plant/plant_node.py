@@ -30,6 +30,7 @@ from pkg_common.runner import (
     run_node,
     wait_acknowledged,
 )
+from pkg_common.safe_files import write_text
 from pkg_common.sources import SingleSource
 from pkg_common.wire import JointStateWire, all_finite, encode_clock
 from rclpy.node import Node
@@ -345,7 +346,7 @@ class PlantNode(Node):
             status["realtime"] = self.periods.quality(plant.step, plant.counts["stale"])
             status["inputs"] = plant.quality()
         try:
-            Path(path).write_text(json.dumps(status, indent=1) + "\n")
+            write_text(Path(path).parent, path, json.dumps(status, indent=1) + "\n")
         except OSError as err:
             self.get_logger().error(f"plant: could not write status_file {path}: {err}")
 
