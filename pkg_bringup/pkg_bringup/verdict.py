@@ -110,6 +110,12 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
             if count:
                 reasons.append(f"{count} message(s) on {topic} refused from a second "
                                "publisher")
+    for topic, slow in plant.get("slow_inputs", {}).items():
+        reasons.append(f"the plant waited {slow['longest_s']:.2f} s for {topic} at step "
+                       f"{slow['step']} (from {slow['from'] or 'no publisher'})")
+    if own := plant.get("own_stalls_s"):
+        reasons.append(f"the plant itself did not run for {max(own):.2f} s ({len(own)} "
+                       "time(s))")
     if stalls := recorder_stalls(logs):
         reasons.append(f"the recorder did not run for {max(stalls):.2f} s "
                        f"({len(stalls)} time(s)), nothing lost")

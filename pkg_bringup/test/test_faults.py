@@ -12,6 +12,7 @@ import threading
 from pathlib import Path
 
 import numpy as np
+import pytest
 from pkg_common.domains import DomainLock, participants, private_domain
 from pkg_mcap.reader import read_bag
 from rostest_util import set_aside_while_behind, start_module, wait_until
@@ -327,3 +328,31 @@ def test_a_plant_stopped_in_realtime_names_itself_not_its_inputs(tmp_path):
     assert line.startswith("experiment: failed: the plant itself did not run for 2."), line
     assert "/joint_commands silent" not in line and "Traceback" not in err
     assert no_process_left(out)
+
+
+@pytest.mark.parametrize("module, named", [
+    ("pkg_plant.plant_node", "the plant itself did not run for 2."),
+    ("pkg_controllers.controller_node", "s for /joint_commands at step"),
+])
+def test_a_node_stopped_in_lockstep_is_named(tmp_path, module, named):
+    """Lockstep waits for a stopped node, so the run ends well; its verdict names the node
+    that stopped: the plant its own stall, or the input it waited for and its publisher."""
+    out = tmp_path / "run"
+    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
+                     "--duration", 20)
+    wait_started(out, proc)
+    threading.Event().wait(1.0)  # into the run
+    pid = node_pid(out, module)
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        threading.Event().wait(2.0)  # the stall under test, not a synchronisation
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    code, err = finish(proc, timeout=180)
+    assert code == 0, err
+    line = verdict(err)
+    assert line.startswith("experiment: degraded: ") and named in line, line
+    if "controller" in module:
+        assert "(from '/controller'" in line, line
+    states = read_bag(out)["/joint_states"].once()  # a waiting plant re-sends its state
+    assert len(states) == 20000 and "Traceback" not in err

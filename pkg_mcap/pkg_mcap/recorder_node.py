@@ -58,7 +58,8 @@ RECORDER_DEPTH = 20000
 # messages a second on one topic, 20,000 in 1.3 s. A reader that overflows drops the oldest
 # without a lost event; the sequence check (SequenceCheck) still finds them.
 DRAIN_PERIOD_MAX = 0.1  # [s]
-STALL = 0.25  # [s] between two drains: the recorder did not run
+STALL = 1.0  # [s] between two drains: the recorder did not run (a starved SCHED_BATCH
+# recorder missed 0.5 s in a lockstep run whose controller had just resumed)
 
 
 class SequenceCheck:

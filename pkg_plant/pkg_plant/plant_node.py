@@ -46,6 +46,7 @@ from .run_settings import configure, defaults
 from .stepper import PlantStepper
 
 STATE_WIRE = JointStateWire(JOINT_NAMES, 3, 3, 3)  # q, q̇, the drive applied
+LONG_WAIT = 1.0  # [s] lockstep: a step that waits longer for an input is named in the verdict
 FRICTION_WIRE = JointStateWire(JOINT_NAMES, 3, 0, 3)  # z, F
 EFFORT_WIRE = JointStateWire(JOINT_NAMES, 0, 0, 3)  # commands and disturbances
 
@@ -100,8 +101,11 @@ class PlantNode(Node):
         self.plant = PlantRun(PlantStepper(config), settings, initial)
         self.periods = PeriodStats(round(settings.late_tolerance * 1e9))
         self._started_wall = None
-        self._created = self._last_progress = time.monotonic()
+        self._created = self._last_progress = self._last_tick = time.monotonic()
         self._last_resend = 0.0
+        # lockstep: the longest wait per input beyond LONG_WAIT, and the plant's own stalls
+        self.slow_inputs: dict[str, dict] = {}
+        self.own_stalls: list[float] = []
         self._lock = threading.Lock()
         self._thread = None
         self._awaiting_answer = False  # realtime: the first state is out, not yet answered
@@ -251,6 +255,13 @@ class PlantNode(Node):
             for line in source.poll():
                 self.get_logger().error(f"plant: {line}")
         now, s = time.monotonic(), self.settings
+        tick, self._last_tick = now - self._last_tick, now
+        if tick > LONG_WAIT and self._started_wall is not None and s.sync == "lockstep":
+            # the plant itself did not run (stopped, starved): not its inputs' wait
+            self.own_stalls.append(tick)
+            self._last_progress += tick
+            self.get_logger().warn(f"plant: did not run for {tick:.3f} s at step "
+                                   f"{self.plant.step} (stopped, or starved of CPU)")
         if self._started_wall is None:
             missing = self._peers_missing()
             if missing is None:
@@ -269,6 +280,9 @@ class PlantNode(Node):
                     self.plant.counts["resends"] += 1
                     self._publish_state()  # until the command path has matched both ways
             return
+        waited = now - self._last_progress
+        if waited > LONG_WAIT and self.plant.step > 0:  # the first answer waits for start-up
+            self._note_wait(waited)
         if now - self._last_progress > s.input_timeout:
             self._finish(EXIT_FAILURE, (
                 f"no {' and '.join(self.plant.missing())} stamped "
@@ -278,6 +292,17 @@ class PlantNode(Node):
             self._last_resend = now
             self.plant.counts["resends"] += 1
             self._publish_state()  # an answer may have been lost before discovery completed
+
+    def _note_wait(self, waited: float) -> None:
+        """Lockstep: the inputs the current step still lacks, ``waited`` s after the last
+        step, with the node that publishes each (for the verdict)."""
+        for topic in self.plant.missing():
+            slow = self.slow_inputs.get(topic)
+            if slow is None or waited > slow["longest_s"]:
+                source = next((src for src in self.sources if src.topic == topic), None)
+                self.slow_inputs[topic] = {
+                    "longest_s": round(waited, 3), "step": self.plant.step,
+                    "from": source.describe_publishers() if source else "?"}
 
     def _start(self) -> None:
         self._started_wall = self._last_progress = time.monotonic()
@@ -345,6 +370,9 @@ class PlantNode(Node):
         if s.sync == "realtime":
             status["realtime"] = self.periods.quality(plant.step, plant.counts["stale"])
             status["inputs"] = plant.quality()
+        else:
+            status["slow_inputs"] = self.slow_inputs
+            status["own_stalls_s"] = [round(x, 3) for x in self.own_stalls]
         try:
             write_text(Path(path).parent, path, json.dumps(status, indent=1) + "\n")
         except OSError as err:
