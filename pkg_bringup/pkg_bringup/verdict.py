@@ -86,6 +86,11 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
     quality = dict(plant.get("realtime") or {})
     if quality:
         quality["inputs"] = plant.get("inputs", {})
+    if code != 0 and failed == "interrupted":  # no node failed: there is no log to point to
+        steps = plant.get("steps")
+        return Verdict("failed", ["interrupted (Ctrl-C, SIGTERM or SIGHUP)" + (
+            f" after {steps} steps; the bag holds the run up to then" if steps else "")],
+            quality)
     if code != 0:
         reason = plant.get("failure") or controller.get("failure") or \
             (_last_error(logs, failed) if failed else "")

@@ -68,3 +68,10 @@ def test_an_observer_in_realtime_reads_by_udp_alone(tmp_path, monkeypatch):
         discovery.configure_environment(again)
         assert again[discovery.PROFILES_VARIABLE] == observer[discovery.PROFILES_VARIABLE]
     assert oct((tmp_path / "profiles").stat().st_mode & 0o777) == "0o700"
+
+
+def test_an_interrupted_run_says_so_and_points_to_no_missing_log(tmp_path):
+    interrupted = judge(130, "interrupted", logs_with(tmp_path, 0.3))
+    assert interrupted.kind == "failed"
+    assert interrupted.reasons == ["interrupted (Ctrl-C, SIGTERM or SIGHUP)"]
+    assert "interrupted.log" not in interrupted.line()
