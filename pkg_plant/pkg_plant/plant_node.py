@@ -216,6 +216,10 @@ class PlantNode(Node):
         s = self.settings
         for event in events:
             line = event.describe(s.input_timeout, s.outage_limit)
+            if event.kind != "end":  # who should have sent it
+                source = next((src for src in self.sources if src.topic == event.topic), None)
+                line += f" [publisher: {source.describe_publishers() or 'none'}]" \
+                    if source else ""
             if event.kind == "fatal":
                 self._finish(EXIT_FAILURE, line)
                 return False
