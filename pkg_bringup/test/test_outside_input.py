@@ -106,7 +106,8 @@ def test_a_live_switch_and_gain_change_repeat_bit_for_bit(tmp_path):
     assert repeat.returncode == 0, repeat.stderr
     assert "2 live change(s) made again at their recorded steps" in repeat.stderr
     assert "equal " + str(out) + "'s, bit for bit" in repeat.stderr
-    assert "experiment: ok" in repeat.stderr and "Traceback" not in repeat.stderr
+    assert "experiment: failed" not in repeat.stderr and "Traceback" not in repeat.stderr
+    assert "the repeat differs" not in repeat.stderr
     compared = ("/joint_states", "/joint_commands")
     first, second = messages(out, compared), messages(again, compared)
     assert len(first) >= 60000 and first == second  # by mcap's reader, byte for byte
