@@ -72,6 +72,23 @@ def node_pid(out: Path, module: str) -> int:
     raise AssertionError(f"no {module} of {out} running")
 
 
+def run_with_a_node_stopped(out: Path, module: str, stop_s: float, *args,
+                            into_s: float = 0.0) -> tuple[int, str]:
+    """A run of ``args`` into ``out`` whose ``module`` node is SIGSTOPped for ``stop_s``,
+    ``into_s`` after the plant starts; (exit code, stderr)."""
+    proc = start_run(out, private_domain(), *args)
+    wait_started(out, proc)
+    if into_s:
+        threading.Event().wait(into_s)  # into the loop: "starting" is logged before it
+    pid = node_pid(out, module)
+    os.kill(pid, signal.SIGSTOP)
+    try:
+        threading.Event().wait(stop_s)  # the stall under test, not a synchronisation
+    finally:
+        os.kill(pid, signal.SIGCONT)
+    return finish(proc, timeout=180)
+
+
 def plant_late_pct(out: Path) -> float | None:
     try:
         return json.loads((out / "logs" / "plant.status.json").read_text())["realtime"][
@@ -284,16 +301,9 @@ def test_a_recorder_stopped_in_realtime_does_not_hold_the_loop_and_is_named(tmp_
     on, the bag loses nothing (the writers' histories hold 10 s), and the verdict names the
     recorder."""
     def attempt(out):
-        proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
-                         "--sync", "realtime", "--duration", 8)
-        wait_started(out, proc)
-        recorder = node_pid(out, "pkg_mcap.recorder_node")
-        os.kill(recorder, signal.SIGSTOP)
-        try:
-            threading.Event().wait(3.0)  # the stall under test, not a synchronisation
-        finally:
-            os.kill(recorder, signal.SIGCONT)
-        return out, *finish(proc)
+        return out, *run_with_a_node_stopped(out, "pkg_mcap.recorder_node", 3.0, "--scenario",
+                                             "friction", "--law", "fpt_svd", "--sync",
+                                             "realtime", "--duration", 8)
 
     def check(out, code, err):
         assert code == 0, err
@@ -312,17 +322,9 @@ def test_a_plant_stopped_in_realtime_names_itself_not_its_inputs(tmp_path):
     """SIGSTOP of the plant for 2 s in realtime once failed as `/joint_commands silent for
     2.001 s`: the plant, on resuming, now sees its own gap first and names itself."""
     out = tmp_path / "run"
-    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
-                     "--sync", "realtime", "--duration", 8)
-    wait_started(out, proc)
-    threading.Event().wait(1.0)  # into the loop: "starting" is logged before its first period
-    plant = node_pid(out, "pkg_plant.plant_node")
-    os.kill(plant, signal.SIGSTOP)
-    try:
-        threading.Event().wait(2.0)  # the stall under test, not a synchronisation
-    finally:
-        os.kill(plant, signal.SIGCONT)
-    code, err = finish(proc)
+    code, err = run_with_a_node_stopped(out, "pkg_plant.plant_node", 2.0, "--scenario",
+                                        "friction", "--law", "fpt_svd", "--sync", "realtime",
+                                        "--duration", 8, into_s=1.0)
     assert code == 1, err
     line = verdict(err)
     assert line.startswith("experiment: failed: the plant itself did not run for 2."), line
@@ -338,17 +340,8 @@ def test_a_node_stopped_in_lockstep_is_named(tmp_path, module, named):
     """Lockstep waits for a stopped node, so the run ends well; its verdict names the node
     that stopped: the plant its own stall, or the input it waited for and its publisher."""
     out = tmp_path / "run"
-    proc = start_run(out, private_domain(), "--scenario", "friction", "--law", "fpt_svd",
-                     "--duration", 20)
-    wait_started(out, proc)
-    threading.Event().wait(1.0)  # into the run
-    pid = node_pid(out, module)
-    os.kill(pid, signal.SIGSTOP)
-    try:
-        threading.Event().wait(2.0)  # the stall under test, not a synchronisation
-    finally:
-        os.kill(pid, signal.SIGCONT)
-    code, err = finish(proc, timeout=180)
+    code, err = run_with_a_node_stopped(out, module, 2.0, "--scenario", "friction", "--law",
+                                        "fpt_svd", "--duration", 20, into_s=1.0)
     assert code == 0, err
     line = verdict(err)
     assert line.startswith("experiment: degraded: ") and named in line, line
