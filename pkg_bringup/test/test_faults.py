@@ -312,8 +312,8 @@ def test_a_recorder_stopped_in_realtime_does_not_hold_the_loop_and_is_named(tmp_
         gap = float(err.split("/joint_commands: ")[1].split("longest gap between messages ")[1]
                     .split(" ms")[0])
         assert gap < 1000, err  # 2,001 ms when the recorder's reader held the writers
-        counts = read_bag(out).counts()
-        assert counts["/joint_states"] == 8000 and "Traceback" not in err
+        states = read_bag(out)["/joint_states"].once()  # state 0 re-sent until answered
+        assert len(states) == 8000 and "Traceback" not in err
 
     kept_real_time(attempt, check, tmp_path)
 
