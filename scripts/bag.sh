@@ -5,4 +5,4 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 source "$ROOT/scripts/setup_env.sh"
-LAB_SCRIPT="scripts/$(basename "$0")" exec python -m pkg_mcap.bag_tools "$@"
+LAB_SCRIPT="scripts/$(basename "$0")" exec python -m pkg_common.launch pkg_mcap.bag_tools "$@"

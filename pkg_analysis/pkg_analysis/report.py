@@ -60,7 +60,8 @@ def truth_line() -> str:
 PROVENANCE_KEYS = (("scenario", "scenario"), ("law", "law"), ("sync", "sync mode"),
                    ("duration", "duration [s]"), ("lab_version", "lab version (git)"),
                    ("started", "started (UTC)"), ("ros_distro", "ROS distro"),
-                   ("machine", "machine"), ("command", "command"))
+                   ("machine", "machine"), ("command", "command"),
+                   ("interrupted", "**interrupted**"))
 
 
 def provenance_line(data: dict) -> str:
@@ -69,7 +70,8 @@ def provenance_line(data: dict) -> str:
         return "made by: unknown (the bag has no provenance: another tool, or an older lab)"
     return (f"made by: {data.get('scenario', '?')} / {data.get('law', '?')} / "
             f"{data.get('sync', '?')}, {data.get('duration', '?')} s, lab "
-            f"{data.get('lab_version', '?')[:19]}, started {data.get('started', '?')}")
+            f"{data.get('lab_version', '?')[:19]}, started {data.get('started', '?')}"
+            + (f"; INTERRUPTED {data['interrupted']}" if data.get("interrupted") else ""))
 
 
 def provenance_section(data: dict) -> list[str]:

@@ -50,7 +50,7 @@ from pkg_common.scripts import script_name
 
 from .checks import ExperimentError, node_values, parse_overrides, prepare_out, scenario_file
 from .placement import HOSTS_ENVIRONMENT, host_commands, placement
-from .provenance import provenance, repeat
+from .provenance import mark_interrupted, provenance, repeat
 from .repeats import compare_repeat
 from .verdict import Verdict, judge
 
@@ -373,6 +373,8 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
     if created and EXIT_BAD_PARAMETER in codes.values():
         shutil.rmtree(out, ignore_errors=True)  # refused at start-up: leave nothing behind
         code = EXIT_BAD_PARAMETER
+    if failed == "interrupted":
+        mark_interrupted(out, duration)
     result = RunResult(out, code, time.monotonic() - started, failed, codes)
     result.verdict = judge(code, failed, logs)
     for reason in gone.values():

@@ -187,3 +187,25 @@ def repeat(bag: Path) -> Repeat:
 def _quoted(text: str) -> str:
     """``text`` as a YAML string for ``-p NAME:=VALUE`` (rcl would read JSON as a list)."""
     return "'" + text.replace("'", "''") + "'"
+
+
+def mark_interrupted(bag: Path, duration: float) -> None:
+    """Record in the bag's metadata.yaml (``custom_data: interrupted``) that its run was
+    stopped before its end, and how far it got (the bag's own span), so that the analysis
+    says so."""
+    import yaml
+    from pkg_common.safe_files import replace_text
+
+    meta = Path(bag) / "metadata.yaml"
+    try:
+        document = yaml.safe_load(meta.read_text())
+        info = document["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return  # no bag to mark (interrupted before the recorder wrote one)
+    try:
+        reached_s = int(info["duration"]["nanoseconds"]) / 1e9
+    except (KeyError, TypeError, ValueError):
+        reached_s = float("nan")
+    info["custom_data"] = {**(info.get("custom_data") or {}),
+                           "interrupted": f"at t={reached_s:.3f} s of {duration:g} s"}
+    replace_text(meta.parent, meta, yaml.safe_dump(document, sort_keys=False))

@@ -111,6 +111,41 @@ def test_sigint_mid_run_stops_everything_and_keeps_the_bag(tmp_path):
     assert not bag.truncated and 500 <= len(bag["/joint_states"]) < 60000
     leftovers = subprocess.run(["pgrep", "-f", f"output:={out}"], capture_output=True)
     assert leftovers.returncode == 1  # no recorder left running
+    assert "Traceback" not in stderr and "interrupted.log" not in stderr
+    assert "experiment: failed: interrupted (Ctrl-C, SIGTERM or SIGHUP)" in stderr
+    # the bag says it is a part of the run, and the analysis says so
+    from pkg_mcap.bag_files import custom_data
+
+    reached = custom_data(out)["interrupted"]
+    assert reached.startswith("at t=") and reached.endswith(" s of 60 s"), reached
+    assert 0.5 <= float(reached.split("t=")[1].split()[0]) < 60
+    analysed = subprocess.run(["bash", str(ROOT / "scripts" / "analyze.sh"), str(out),
+                               "--out", str(tmp_path / "analysis"), "--no-figures"],
+                              capture_output=True, text=True, timeout=120)
+    assert analysed.returncode == 0 and f"INTERRUPTED {reached}" in analysed.stderr
+    assert f"`{reached}`" in (tmp_path / "analysis" / "report.md").read_text()
+
+
+@pytest.mark.parametrize("script, args", [
+    ("run_experiment.sh", ["--scenario", "exact", "--law", "slotine_li", "--duration", "2"]),
+    ("analyze.sh", ["tests/realbags/talker"]),
+    ("bag.sh", ["info", "tests/realbags/talker"]),
+])
+def test_ctrl_c_while_a_program_imports_is_one_line(tmp_path, script, args):
+    """SIGINT 0.2 s after the start falls in the program's imports (about 0.5-1 s of them):
+    it once ended in a KeyboardInterrupt traceback. pkg_common.launch ends it in one line,
+    exit 130, and nothing is left behind."""
+    out = tmp_path / "run"
+    extra = ["--out", str(out)] if script == "run_experiment.sh" else []
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / script), *args, *extra],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=private_env(), cwd=ROOT)
+    threading.Event().wait(0.2)  # into the imports: the interrupt's moment under test
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted" in stderr.splitlines()[-1], stderr
+    assert not out.exists()
 
 
 def test_claims_that_hold_at_short_duration(tmp_path):
