@@ -3,9 +3,10 @@ its recorded pace, in a ROS domain of their own.
 
     python -m pkg_bringup.view BAG [--port 8765] [--rate 1.0] [--once]
 
-Open ws://127.0.0.1:PORT in Foxglove. Ctrl-C stops both. With ``--once`` the bag plays once
-and both stop after it. A bag that does not read, a port that is taken, or a node that fails
-is one line, exit 2 (or the node's code).
+Open ws://127.0.0.1:PORT in Foxglove. Ctrl-C (exit 130), SIGTERM (143) or SIGHUP stops both,
+in one line; the nodes also end with this process if it is killed (PR_SET_PDEATHSIG). With
+``--once`` the bag plays once and both stop after it. A bag that does not read, a port that
+is taken, or a node that fails is one line, exit 2 (or the node's code).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from pathlib import Path
 from pkg_common.scripts import script_name
 
 from .checks import ExperimentError
-from .experiment import claim_domain
+from .experiment import Stopped, _die_with_parent, _raise_stopped, claim_domain
 
 
 def commands(bag: Path, port: int, rate: float, once: bool) -> dict:
@@ -47,10 +48,13 @@ def main(argv=None) -> int:
         return 2
     env = {**os.environ, "ROS_DOMAIN_ID": str(lock.domain), "PYTHONUNBUFFERED": "1"}
     procs = {}
+    previous = {sig: signal.signal(sig, _raise_stopped) for sig in (signal.SIGTERM,
+                                                                     signal.SIGHUP)}
     try:
         for name, cmd in commands(args.bag.resolve(), args.port, args.rate, args.once).items():
             procs[name] = subprocess.Popen([sys.executable, "-m", *cmd], env=env,
-                                           start_new_session=True)
+                                           start_new_session=True,
+                                           preexec_fn=_die_with_parent)
         print(f"view: {args.bag} in Foxglove at ws://127.0.0.1:{args.port} (Open connection; "
               f"layout: pkg_viz/config/foxglove_layout.json); Ctrl-C stops", file=sys.stderr)
         code = 0
@@ -63,8 +67,11 @@ def main(argv=None) -> int:
                 if code != 0 or name == "live_view":
                     print(f"view: {name} exited with {code}", file=sys.stderr)
                 return code
-    except KeyboardInterrupt:
-        return 0
+    except (KeyboardInterrupt, Stopped) as err:
+        code = getattr(err, "code", 130)
+        print(f"view: {'interrupted' if code == 130 else str(err)}; the live view and the "
+              "replay stopped", file=sys.stderr)
+        return code
     finally:
         for proc in procs.values():
             if proc.poll() is None:
@@ -74,6 +81,8 @@ def main(argv=None) -> int:
                 proc.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         lock.release()
 
 

@@ -151,8 +151,24 @@ def test_view_sh_shows_a_recorded_bag_in_foxglove(ros_domain, tmp_path):
     finally:
         os.killpg(view.pid, signal.SIGINT)
         _, err = view.communicate(timeout=60)
-    assert view.returncode == 0, err
+    assert view.returncode == 130, err  # Ctrl-C: one line, both nodes stopped
+    assert "view: interrupted; the live view and the replay stopped" in err.splitlines()
+    assert "Traceback" not in err
     assert f"ws://127.0.0.1:{port}" in err
+    view = subprocess.Popen(["bash", str(ROOT / "scripts" / "view.sh"), str(tmp_path / "run"),
+                             "--port", str(port)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:  # SIGTERM to the program alone (it once left both nodes running, holding the port)
+        wait_until(lambda: listening(port) or view.poll() is not None, 60, "the live view")
+        view.send_signal(signal.SIGTERM)
+        _, err = view.communicate(timeout=60)
+    finally:
+        view.kill()
+    assert view.returncode == 143 and "view: SIGTERM; the live view and the replay stopped" \
+        in err, err
+    left = subprocess.run(["pgrep", "-f", f"port:={port}"], capture_output=True, text=True)
+    assert left.returncode == 1, left.stdout  # no live_view_node, no replay_node
+    wait_until(lambda: not listening(port), 10, "the port to be free")
     assert seen["counts"]["/joint_states"] > 20 and seen["pairs"], seen["counts"]
     for _, q3, cart_x in seen["pairs"]:
         assert cart_x == q3
