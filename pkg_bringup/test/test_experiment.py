@@ -148,6 +148,17 @@ def test_ctrl_c_while_a_program_imports_is_one_line(tmp_path, script, args):
     assert not out.exists()
 
 
+def test_sigterm_while_a_program_imports_is_one_line(tmp_path):
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "bag.sh"), "info",
+                             "tests/realbags/talker"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=private_env(), cwd=ROOT)
+    threading.Event().wait(0.2)  # into the imports: the signal's moment under test
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143, stderr
+    assert stderr.strip() == "scripts/bag.sh: stopped by SIGTERM", stderr
+
+
 def test_claims_that_hold_at_short_duration(tmp_path):
     """At 3 s, Fig. 2's and Figs. 4-6's claims already hold over the whole run (see README
     for the others), through the composed graph that reproduce_paper.sh uses."""
