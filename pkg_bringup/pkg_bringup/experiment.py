@@ -319,7 +319,7 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
         log(f"experiment: warning: {warning}")
     started = time.monotonic()
     plant = nodes[-1]
-    failed, code = "", 0
+    failed, code, why = "", 0, ""
     gone: dict[str, str] = {}  # observers that ended during the run -> why
     previous = {sig: signal.signal(sig, _raise_stopped) for sig in (signal.SIGTERM,
                                                                      signal.SIGHUP)}
@@ -347,6 +347,7 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
                                   f"{plant.tail()}")
     except ExperimentError as err:
         failed, code = err.node, 1
+        why = str(err).splitlines()[0].rstrip(":")  # "controller: was killed by SIGKILL ..."
         log(f"experiment: FAILED: {err}")
     except (KeyboardInterrupt, Stopped) as err:
         failed, code = "interrupted", getattr(err, "code", 130)
@@ -376,7 +377,7 @@ def _run_claimed(claim, scenario, law, sync, duration, out, domain, commands, lo
     if failed == "interrupted":
         mark_interrupted(out, duration)
     result = RunResult(out, code, time.monotonic() - started, failed, codes)
-    result.verdict = judge(code, failed, logs)
+    result.verdict = judge(code, failed, logs, why)
     for reason in gone.values():
         result.verdict.degrade(reason)
     return result

@@ -80,8 +80,11 @@ def _last_error(logs: Path, node: str) -> str:
     return errors[-1] if errors else f"{node} failed (see logs/{node}.log)"
 
 
-def judge(code: int, failed: str, logs: Path) -> Verdict:
-    """The run's verdict from its exit code (``failed`` names the node) and status files."""
+def judge(code: int, failed: str, logs: Path, why: str = "") -> Verdict:
+    """The run's verdict from its exit code (``failed`` names the node, ``why`` says what the
+    orchestrator saw of it: "controller: was killed by SIGKILL before the plant finished") and
+    status files. A node that ended before the plant is the cause, whatever the plant then
+    said of its silent input."""
     plant, controller = _status(logs, "plant"), _status(logs, "controller")
     quality = dict(plant.get("realtime") or {})
     if quality:
@@ -92,7 +95,8 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
             f" after {steps} steps; the bag holds the run up to then" if steps else "")],
             quality)
     if code != 0:
-        reason = plant.get("failure") or controller.get("failure") or \
+        first = why if failed and failed != "plant" else ""
+        reason = first or plant.get("failure") or controller.get("failure") or why or \
             (_last_error(logs, failed) if failed else "")
         behind = machine_behind(quality)
         return Verdict("failed", [r for r in (reason, behind) if r], quality)
@@ -121,18 +125,21 @@ def judge(code: int, failed: str, logs: Path) -> Verdict:
     if own := plant.get("own_stalls_s"):
         reasons.append(f"the plant itself did not run for {max(own):.2f} s ({len(own)} "
                        "time(s))")
-    if stalls := recorder_stalls(logs):
-        reasons.append(f"the recorder did not run for {max(stalls):.2f} s "
-                       f"({len(stalls)} time(s)), nothing lost")
+    for node in ("disturbance", "recorder"):  # the plant names its own and its inputs'
+        if stalls := node_stalls(logs, node):
+            reasons.append(f"the {node} did not run for {max(stalls):.2f} s "
+                           f"({len(stalls)} time(s))" + (", nothing lost"
+                                                         if node == "recorder" else ""))
     return Verdict("degraded" if reasons else "ok", reasons, quality)
 
 
-def recorder_stalls(logs: Path) -> list[float]:
-    """[s] each stall the recorder logged (pkg_mcap.recorder_node)."""
-    from pkg_common.names import RECORDER_STALLED as STALLED
+def node_stalls(logs: Path, node: str) -> list[float]:
+    """[s] each time ``node`` logged that it did not run (pkg_common.runner)."""
+    from pkg_common.names import STALLED as WORDS
 
+    STALLED = f"{node}: {WORDS}"
     try:
-        text = (logs / "recorder.log").read_text(errors="replace")
+        text = (logs / f"{node}.log").read_text(errors="replace")
     except OSError:
         return []
     found = []

@@ -72,15 +72,30 @@ def node_pid(out: Path, module: str) -> int:
     raise AssertionError(f"no {module} of {out} running")
 
 
+def pid_in_domain(domain: int, module: str) -> int:
+    """The process running ``module`` in ``domain`` (its environment says which): nodes
+    whose command line does not name the run's folder (the disturbance, the live view)."""
+    for environ in Path("/proc").glob("[0-9]*/environ"):
+        try:
+            text = environ.read_bytes()
+            cmdline = (environ.parent / "cmdline").read_bytes().decode(errors="replace")
+        except OSError:
+            continue
+        if module in cmdline and f"ROS_DOMAIN_ID={domain}\0".encode() in text:
+            return int(environ.parent.name)
+    raise AssertionError(f"no {module} running in ROS_DOMAIN_ID={domain}")
+
+
 def run_with_a_node_stopped(out: Path, module: str, stop_s: float, *args,
                             into_s: float = 0.0) -> tuple[int, str]:
     """A run of ``args`` into ``out`` whose ``module`` node is SIGSTOPped for ``stop_s``,
     ``into_s`` after the plant starts; (exit code, stderr)."""
-    proc = start_run(out, private_domain(), *args)
+    domain = private_domain()
+    proc = start_run(out, domain, *args)
     wait_started(out, proc)
     if into_s:
         threading.Event().wait(into_s)  # into the loop: "starting" is logged before it
-    pid = node_pid(out, module)
+    pid = pid_in_domain(domain, module)
     os.kill(pid, signal.SIGSTOP)
     try:
         threading.Event().wait(stop_s)  # the stall under test, not a synchronisation
@@ -349,3 +364,72 @@ def test_a_node_stopped_in_lockstep_is_named(tmp_path, module, named):
         assert "(from '/controller'" in line, line
     states = read_bag(out)["/joint_states"].once()  # a waiting plant re-sends its state
     assert len(states) == 20000 and "Traceback" not in err
+
+
+def run_with_a_node_killed(out: Path, module: str, *args, into_s: float = 1.0):
+    domain = private_domain()
+    proc = start_run(out, domain, *args)
+    wait_started(out, proc)
+    threading.Event().wait(into_s)  # into the run: the moment under test
+    os.kill(pid_in_domain(domain, module), signal.SIGKILL)
+    return finish(proc, timeout=180)
+
+
+MODULES = {"plant": "pkg_plant.plant_node", "controller": "pkg_controllers.controller_node",
+           "disturbance": "pkg_disturbance.disturbance_node",
+           "recorder": "pkg_mcap.recorder_node", "live_view": "pkg_viz.live_view_node"}
+# what the verdict line must hold when that node is stopped for 2 s (any of the texts)
+NAMED_WHEN_STOPPED = {
+    ("plant", "lockstep"): ("experiment: degraded: the plant itself did not run for 2.",),
+    ("plant", "realtime"): ("experiment: failed: the plant itself did not run for 2.",),
+    ("controller", "lockstep"): ("s for /joint_commands at step",),
+    ("controller", "realtime"): ("[publisher: '/controller'",),
+    ("disturbance", "lockstep"): ("the disturbance did not run for 2.",),
+    ("disturbance", "realtime"): ("the disturbance did not run for 2.", "[publisher: "
+                                  "'/disturbance'"),
+    ("recorder", "lockstep"): ("the recorder did not run for 2.",),
+    ("recorder", "realtime"): ("the recorder did not run for 2.",)}
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+CASES = [(node, action) for node in MODULES for action in ("stopped", "killed")
+         if (node, action) != ("live_view", "stopped")]
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+@pytest.mark.parametrize("node, action", CASES)
+def test_the_verdict_names_the_node_that_stopped_or_died(tmp_path, node, action, mode):
+    """Each node of a watched graph, SIGSTOPped for 2 s or SIGKILLed, in either mode: the
+    verdict's line names that node (18 cases). A stopped live view is not among them: it runs
+    under SCHED_IDLE, and a 2 s wait of its own is what a loaded machine gives it anyway."""
+    args = ["--scenario", "friction_disturbance", "--law", "fpt_svd", "--sync", mode,
+            "--duration", 20 if mode == "lockstep" else 6]
+    if node == "live_view":
+        args += ["--view", _free_port()]
+
+    def attempt(out):
+        if action == "stopped":
+            return out, *run_with_a_node_stopped(out, MODULES[node], 2.0, *args, into_s=1.0)
+        return out, *run_with_a_node_killed(out, MODULES[node], *args)
+
+    def check(out, code, err):
+        line = verdict(err)
+        if action == "killed":
+            expected = ("the live view was killed by SIGKILL",) if node == "live_view" else \
+                (f"experiment: failed: {node}: was killed by SIGKILL",)
+        else:
+            expected = NAMED_WHEN_STOPPED[node, mode]
+        assert any(text in line for text in expected), line
+        assert "Traceback" not in err and no_process_left(out)
+
+    if mode == "realtime":
+        kept_real_time(attempt, check, tmp_path)
+    else:
+        check(*attempt(tmp_path / "run"))

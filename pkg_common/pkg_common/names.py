@@ -14,6 +14,7 @@ PARAMETER_EVENTS = "/parameter_events"  # rclpy's own, every node's
 GRAPH_TOPICS = (JOINT_STATES, JOINT_COMMANDS, FRICTION, DISTURBANCE, REFERENCE, INTERNALS,
                 CLOCK)
 NODES = ("plant", "controller", "disturbance", "recorder")
-RECORDER_STALLED = "recorder: did not run for"  # its log line; pkg_bringup.verdict reads it
+STALLED = "did not run for"  # "<node>: did not run for X s": the line pkg_bringup.verdict reads
+RECORDER_STALLED = f"recorder: {STALLED}"
 # what a run records: the graph, and the live parameter changes (both topics)
 RECORDED_TOPICS = (*GRAPH_TOPICS, LIVE_CHANGES, PARAMETER_EVENTS)

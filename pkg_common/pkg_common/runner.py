@@ -17,6 +17,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 from .discovery import FASTDDS_PROFILE, PROFILES_VARIABLE, configure_environment  # noqa: F401
+from .names import STALLED
 from .validation import ParameterError
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_PARAMETER = 0, 1, 2
@@ -110,6 +111,30 @@ def apply_fifo_priority(node, priority: int) -> None:
     elif priority:
         node.get_logger().info(f"{node.get_name()}: threads under SCHED_FIFO, priority "
                                f"{priority}")
+
+
+STALL_S = 1.0  # [s] a node that did not run this long says so (its log names it)
+
+
+def watch_own_stalls(node, name: str) -> None:
+    """Log each time ``node`` did not run for over STALL_S (SIGSTOP, or starved of CPU), as
+    "<name>: did not run for X s", the line pkg_bringup.verdict reads: a node that only
+    publishes ahead (the disturbance) stalls without anyone else noticing. A wall-clock timer
+    every 0.1 s."""
+    import time
+
+    from rclpy.clock import Clock, ClockType
+
+    last = [time.monotonic()]
+
+    def tick() -> None:
+        now = time.monotonic()
+        if now - last[0] > STALL_S:
+            node.get_logger().warn(f"{name}: {STALLED} {now - last[0]:.3f} s (stopped, or "
+                                   "starved of CPU)")
+        last[0] = now
+
+    node.create_timer(0.1, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
 
 def wait_acknowledged(node, publishers, timeout_s: float = 2.0) -> list[str]:

@@ -17,7 +17,7 @@ import numpy as np
 from pkg_common.messages import graph_qos
 from pkg_common.names import DISTURBANCE, JOINT_NAMES, JOINT_STATES
 from pkg_common.parameters import declare
-from pkg_common.runner import run_node, wait_acknowledged
+from pkg_common.runner import run_node, wait_acknowledged, watch_own_stalls
 from pkg_common.validation import ParameterError
 from pkg_common.wire import JointStateWire, header_stamp_ns
 from rclpy.node import Node
@@ -65,6 +65,7 @@ class DisturbanceNode(Node):
         # Only the stamp of what arrives matters: raw bytes, never a message object.
         on_state = self._on_state if self._values["sync"] == "lockstep" else self._on_tick
         self.create_subscription(JointState, JOINT_STATES, on_state, graph_qos(), raw=True)
+        watch_own_stalls(self, "disturbance")  # it publishes ahead: a stall it must say itself
         self.get_logger().info(f"disturbance: profile={self.config.profile} "
                                f"sync={self._values['sync']}")
 
