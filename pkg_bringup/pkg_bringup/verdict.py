@@ -125,9 +125,9 @@ def judge(code: int, failed: str, logs: Path, why: str = "") -> Verdict:
     if own := plant.get("own_stalls_s"):
         reasons.append(f"the plant itself did not run for {max(own):.2f} s ({len(own)} "
                        "time(s))")
-    for node in ("disturbance", "recorder"):  # the plant names its own and its inputs'
+    for node in ("disturbance", "recorder", "live_view"):  # the plant names its own
         if stalls := node_stalls(logs, node):
-            reasons.append(f"the {node} did not run for {max(stalls):.2f} s "
+            reasons.append(f"the {node.replace('_', ' ')} did not run for {max(stalls):.2f} s "
                            f"({len(stalls)} time(s))" + (", nothing lost"
                                                          if node == "recorder" else ""))
     return Verdict("degraded" if reasons else "ok", reasons, quality)

@@ -388,7 +388,9 @@ NAMED_WHEN_STOPPED = {
     ("disturbance", "realtime"): ("the disturbance did not run for 2.", "[publisher: "
                                   "'/disturbance'"),
     ("recorder", "lockstep"): ("the recorder did not run for 2.",),
-    ("recorder", "realtime"): ("the recorder did not run for 2.",)}
+    ("recorder", "realtime"): ("the recorder did not run for 2.",),
+    ("live_view", "lockstep"): ("the live view did not run for 2.",),
+    ("live_view", "realtime"): ("the live view did not run for 2.",)}
 
 
 def _free_port() -> int:
@@ -399,16 +401,14 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-CASES = [(node, action) for node in MODULES for action in ("stopped", "killed")
-         if (node, action) != ("live_view", "stopped")]
+CASES = [(node, action) for node in MODULES for action in ("stopped", "killed")]
 
 
 @pytest.mark.parametrize("mode", ["lockstep", "realtime"])
 @pytest.mark.parametrize("node, action", CASES)
 def test_the_verdict_names_the_node_that_stopped_or_died(tmp_path, node, action, mode):
     """Each node of a watched graph, SIGSTOPped for 2 s or SIGKILLed, in either mode: the
-    verdict's line names that node (18 cases). A stopped live view is not among them: it runs
-    under SCHED_IDLE, and a 2 s wait of its own is what a loaded machine gives it anyway."""
+    verdict's line names that node (20 cases)."""
     args = ["--scenario", "friction_disturbance", "--law", "fpt_svd", "--sync", mode,
             "--duration", 20 if mode == "lockstep" else 6]
     if node == "live_view":

@@ -116,8 +116,8 @@ def apply_fifo_priority(node, priority: int) -> None:
 STALL_S = 1.0  # [s] a node that did not run this long says so (its log names it)
 
 
-def watch_own_stalls(node, name: str) -> None:
-    """Log each time ``node`` did not run for over STALL_S (SIGSTOP, or starved of CPU), as
+def watch_own_stalls(node, name: str, limit_s: float = STALL_S) -> None:
+    """Log each time ``node`` did not run for over ``limit_s`` (SIGSTOP, or starved), as
     "<name>: did not run for X s", the line pkg_bringup.verdict reads: a node that only
     publishes ahead (the disturbance) stalls without anyone else noticing. A wall-clock timer
     every 0.1 s."""
@@ -129,7 +129,7 @@ def watch_own_stalls(node, name: str) -> None:
 
     def tick() -> None:
         now = time.monotonic()
-        if now - last[0] > STALL_S:
+        if now - last[0] > limit_s:
             node.get_logger().warn(f"{name}: {STALLED} {now - last[0]:.3f} s (stopped, or "
                                    "starved of CPU)")
         last[0] = now

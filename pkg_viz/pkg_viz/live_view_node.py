@@ -20,7 +20,7 @@ import foxglove
 from foxglove.websocket import Capability
 from pkg_common.names import GRAPH_TOPICS
 from pkg_common.parameters import declare
-from pkg_common.runner import idle_scheduling, run_node
+from pkg_common.runner import idle_scheduling, run_node, watch_own_stalls
 from pkg_common.validation import ParameterError, require_bool, require_range
 from pkg_controllers.trajectory import NominalTrajectory
 from pkg_plant.params import PlantParams
@@ -117,6 +117,8 @@ class LiveViewNode(Node):
         self._watching: dict[str, object] = {}
         self._qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         self.create_timer(0.1, self._reconcile)
+        # idle-scheduled, it may wait for CPU a while on a busy machine: 1.5 s before it says
+        watch_own_stalls(self, "live_view", limit_s=1.5)
         self.get_logger().info(
             f"live_view: serving ws://{v['host']}:{self.server.port} (Foxglove: Open "
             f"connection); scene at {v['scene_rate']} Hz of sim time; clients "
