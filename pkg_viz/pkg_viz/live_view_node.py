@@ -103,13 +103,14 @@ class LiveViewNode(Node):
         self._client_publishers: dict[str, object] = {}
         self._lock = threading.Lock()
         self.refused_from_clients = 0
-        capabilities = [Capability.Time] + ([Capability.ClientPublish]
-                                            if v["allow_publish"] else [])
+        # ClientPublish is offered either way, so that a client's messages reach this node
+        # and are counted when refused (the SDK refused them unseen, uncounted)
+        capabilities = [Capability.Time, Capability.ClientPublish]
         try:
             self.server = foxglove.start_server(
                 name="adaptive_control_lab", host=v["host"], port=v["port"],
                 capabilities=capabilities, server_listener=_Listener(self),
-                supported_encodings=["cdr"] if v["allow_publish"] else None)
+                supported_encodings=["cdr"])
         except Exception as err:  # noqa: BLE001 - the SDK raises its own RuntimeError
             raise ParameterError("port", v["port"], f"cannot listen on {v['host']}:"
                                  f"{v['port']} ({err})") from None
@@ -147,6 +148,10 @@ class LiveViewNode(Node):
             publisher = self._client_publishers.get(topic)  # only made when allowed
         if publisher is None:
             self.refused_from_clients += 1
+            if self.refused_from_clients == 1:
+                self.get_logger().warn(
+                    f"live_view: a client's message on {topic} refused: clients may not "
+                    "publish into the graph (allow_publish:=false); the rest are counted")
             return
         publisher.publish(bytes(data))
 
@@ -156,10 +161,7 @@ class LiveViewNode(Node):
         self.get_logger().info(f"live_view: {self.bridge.scenes} scenes sent, "
                                f"{usage.ru_utime + usage.ru_stime:.2f} s of CPU; "
                                f"{self.bridge.undecodable} messages not decoded, "
-                               + (f"{self.refused_from_clients} from clients refused"
-                                  if self._values["allow_publish"] else "clients' publishing "
-                                  "not offered (the server refuses it before this node sees "
-                                  "it, uncounted)"))
+                               f"{self.refused_from_clients} from clients refused")
 
 
 def own_process(context) -> LiveViewNode:

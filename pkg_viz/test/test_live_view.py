@@ -119,7 +119,10 @@ def test_a_client_publishes_into_the_graph_only_when_allowed(ros_context):
                 assert result["published"] == 10 and len(heard) == 10, (result, log)
                 assert list(heard[0].effort) == [1.0, 2.0, 3.0]
             else:
-                assert heard == [] and "may not publish" in log, (result, log)
+                assert heard == [] and "clients may not publish into the graph" in log, \
+                    (result, log)
+                assert f"{result['published']} from clients refused" in log, (result, log)
+                assert result["published"] == 10, result  # each counted
     node.destroy_node()
 
 
