@@ -9,9 +9,10 @@ process tree (this process with the client and scheduler, nannies, workers), sam
 0.1 s, during the 400-point sweep of 20 s points (what one point's trajectory costs a worker)
 and during a 10,000-point sweep of 0.05 s points (what the number of points costs: futures,
 rows, points.jsonl; a worker keeps no trajectory between points). ``--no-memory`` skips the
-second. ``--huge``: a 10^6-point sweep of 0.05 s runs against a 10^4-point one, each run
-until its first progress line and 20 s more: the time to that line and the peak RSS (the grid
-and the tasks are generated as they are submitted, so neither grows with the grid)."""
+second. Then (``--no-huge`` skips it) a 10^6-point sweep of 0.05 s runs against a 10^4-point
+one, each run until its first progress line and 20 s more: the time to that line and the
+peak RSS (the grid and the tasks are generated as they are submitted, so neither grows with
+the grid)."""
 
 from __future__ import annotations
 
@@ -145,7 +146,7 @@ def main(points: int = 400, serial_points: int = 30) -> None:
         memory_of_many_points()
     if "--map" in sys.argv:
         map_of_many_points()
-    if "--huge" in sys.argv:
+    if "--no-huge" not in sys.argv:
         huge_sweeps()
 
 

@@ -59,9 +59,28 @@ def analyse_run(path, out: Path, make_figures: bool = True, settle: float = metr
     except BagError as err:
         warnings.append(f"warning: {err}")
         run.provenance = {}
+    if short := _short_of_its_run(run):
+        warnings.append(f"warning: {path} {short}")
     figs = figures.all_figures(run, out / "figures", metrics.settled_start(run.t, settle)) \
         if make_figures else None
     return name, run, summary, figs, warnings, time.monotonic() - started
+
+
+def _short_of_its_run(run) -> str | None:
+    """Whether the bag holds less of its run than the run's duration (killed, or interrupted
+    before it could say so), in words; None when it holds it all or cannot tell."""
+    try:
+        duration = float(run.provenance.get("duration", "nan"))
+    except ValueError:
+        return None
+    if not (duration > 0 and len(run.t)) or "interrupted" in run.provenance:
+        return None
+    step = float(run.t[1] - run.t[0]) if len(run.t) > 1 else 0.0
+    reached = float(run.t[-1]) + step
+    if reached < duration - 2 * max(step, 1e-9):
+        return (f"holds t <= {run.t[-1]:.3f} s of its run's {duration:g} s: the run ended "
+                "early (killed, or stopped before it could say so)")
+    return None
 
 
 def analyse(bags, out: Path, make_figures: bool = True, title: str = "Run analysis",

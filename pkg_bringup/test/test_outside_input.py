@@ -313,3 +313,14 @@ def test_from_bag_of_nothing_says_no_such_bag(tmp_path):
     done = script("run_experiment.sh", "--from-bag", tmp_path / "nope")
     assert done.returncode == 2 and "no such bag" in done.stderr
     assert "does not say how it was made" not in done.stderr
+
+
+def test_a_bag_shorter_than_its_run_is_said_so(small_bag, tmp_path):
+    """A run killed half-way leaves a complete-looking bag of part of the run (the recorder
+    closes it on the SIGTERM it gets from its dying parent); the analysis says how much."""
+    bag = with_custom_data(small_bag, tmp_path, lambda c: c | {"duration": "20.0"})
+    done = script("analyze.sh", bag, "--out", tmp_path / "analysis", "--no-figures")
+    assert done.returncode == 0, done.stderr
+    assert "holds t <= 0.299 s of its run's 20 s: the run ended early" in done.stderr
+    whole = script("analyze.sh", small_bag, "--out", tmp_path / "whole", "--no-figures")
+    assert "ended early" not in whole.stderr
