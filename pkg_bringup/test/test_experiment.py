@@ -1,6 +1,7 @@
 """The study through the ROS graph: separate processes, end to end."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -146,6 +147,26 @@ def test_ctrl_c_while_a_program_imports_is_one_line(tmp_path, script, args):
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and "interrupted" in stderr.splitlines()[-1], stderr
     assert not out.exists()
+
+
+def test_ctrl_c_while_the_nodes_start_stops_them_in_one_verdict(tmp_path):
+    """SIGINT while the nodes start (after the imports, before the plant's first step):
+    every node stopped, exit 130, one verdict, no traceback, and no log path named that does
+    not exist."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "run_experiment.sh"),
+                             "--scenario", "exact", "--law", "slotine_li", "--duration", "5",
+                             "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=private_env())
+    wait_until(lambda: (out / "logs" / "plant.log").exists(), 60, "the nodes to start")
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "experiment: failed: interrupted" in stderr, stderr
+    for named in re.findall(r"logs/[\w.]+", stderr):
+        assert (out / named).exists(), named
+    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True)
+    assert leftovers.returncode == 1  # no node left running
 
 
 def test_sigterm_while_a_program_imports_is_one_line(tmp_path):

@@ -113,9 +113,11 @@ def test_an_interrupted_sweep_resumes_to_the_same_results(tmp_path):
         wait_until(lambda: points.exists() and len(points.read_text().splitlines()) >= 1, 120,
                    "a first finished batch")
         first.send_signal(signal.SIGINT)
-        first.communicate(timeout=60)
+        _, stderr = first.communicate(timeout=60)
     finally:
         first.kill()
+    assert first.returncode == 130 and "Traceback" not in stderr, stderr
+    assert stderr.strip().splitlines()[-1].startswith("sweep: interrupted"), stderr
     kept = len(points.read_text().splitlines())
     assert 0 < kept < 40, kept  # interrupted midway
     again = sweep(*args, "--out", out)

@@ -35,3 +35,14 @@ def test_malformed_assignment_is_a_usage_error(ros_domain):
     assert proc.returncode == 2
     proc = set_param("controller", "law=fpt_svd")
     assert proc.returncode == 2 and "NAME:=VALUE" in proc.stderr
+
+
+def test_values_are_read_as_rcl_reads_them():
+    """1e308 is a number to rcl (a float needs no dot), as it is to the nodes' -p: once it was
+    read by YAML 1.1 as a string and refused as "must be a number"."""
+    from pkg_common.param_client import parse_assignment
+
+    assert parse_assignment("fpt_svd.K:=1e308").value == 1e308
+    assert parse_assignment("law:=fpt_svd").value == "fpt_svd"
+    assert parse_assignment("slotine_li.gamma:=[0.1, 0.1, 0.001]").value == [0.1, 0.1, 0.001]
+    assert parse_assignment("answer_newest:=true").value is True
