@@ -37,7 +37,9 @@ def require_range(name: str, value: float, low: float, high: float, unit: str = 
     """A finite number in [low, high]: bounded away from zero where the physics divides by it
     (a length of 1e-300 m made a ZeroDivisionError), and from the absurdly large."""
     if not (_is_number(value) and math.isfinite(value) and low <= value <= high):
-        raise ParameterError(name, value, f"must be a number in {low:g}..{high:g}{unit}")
+        what = "out of range" if _is_number(value) and math.isfinite(value) else \
+            "not a finite number"
+        raise ParameterError(name, value, f"{what}: must be a number in {low:g}..{high:g}{unit}")
 
 
 def require_count(name: str, value, high: int) -> None:

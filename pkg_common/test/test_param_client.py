@@ -46,3 +46,17 @@ def test_values_are_read_as_rcl_reads_them():
     assert parse_assignment("law:=fpt_svd").value == "fpt_svd"
     assert parse_assignment("slotine_li.gamma:=[0.1, 0.1, 0.001]").value == [0.1, 0.1, 0.001]
     assert parse_assignment("answer_newest:=true").value is True
+
+
+def test_a_number_out_of_its_range_is_called_so(ros_domain):
+    from rostest_util import start_module
+
+    controller = start_module("pkg_controllers.controller_node")
+    try:
+        done = set_param("controller", "switch_blend:=1e308")
+    finally:
+        controller.terminate()
+        controller.wait(timeout=30)
+    assert done.returncode == 1
+    assert "'switch_blend' = 1e+308 is invalid: out of range: must be a number in 0..10s" in \
+        done.stderr, done.stderr
