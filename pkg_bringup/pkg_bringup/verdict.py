@@ -70,6 +70,12 @@ def _status(logs: Path, node: str) -> dict:
         return {}
 
 
+def _own_error(logs: Path, node: str) -> str:
+    """The last error line of ``node``'s log, or ''."""
+    found = _last_error(logs, node)
+    return "" if found.endswith(f"(see logs/{node}.log)") else found
+
+
 def _last_error(logs: Path, node: str) -> str:
     """The last error line of ``node``'s log, without rcutils' prefix."""
     try:
@@ -95,7 +101,11 @@ def judge(code: int, failed: str, logs: Path, why: str = "") -> Verdict:
             f" after {steps} steps; the bag holds the run up to then" if steps else "")],
             quality)
     if code != 0:
-        first = why if failed and failed != "plant" else ""
+        # a node that ended before the plant is the cause: in its own words (its last error
+        # line: "recorder: no space left on ..."), or, killed, as the orchestrator saw it
+        first = ""
+        if failed and failed != "plant":
+            first = why if "was killed by" in why else _own_error(logs, failed) or why
         reason = first or plant.get("failure") or controller.get("failure") or why or \
             (_last_error(logs, failed) if failed else "")
         behind = machine_behind(quality)
