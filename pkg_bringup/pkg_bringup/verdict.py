@@ -145,18 +145,18 @@ def judge(code: int, failed: str, logs: Path, why: str = "") -> Verdict:
 
 def node_stalls(logs: Path, node: str) -> list[float]:
     """[s] each time ``node`` logged that it did not run (pkg_common.runner)."""
-    from pkg_common.names import STALLED as WORDS
+    from pkg_common.names import STALLED
 
-    STALLED = f"{node}: {WORDS}"
+    words = f"{node}: {STALLED}"
     try:
         text = (logs / f"{node}.log").read_text(errors="replace")
     except OSError:
         return []
     found = []
     for line in text.splitlines():
-        if STALLED in line:
+        if words in line:
             try:
-                found.append(float(line.split(STALLED, 1)[1].split()[0]))
+                found.append(float(line.split(words, 1)[1].split()[0]))
             except (IndexError, ValueError):
                 continue
     return found

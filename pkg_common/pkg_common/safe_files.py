@@ -90,12 +90,6 @@ def write_text(folder, path, text: str) -> Path:
     return target(folder, path, create_dirs=False)
 
 
-def write_bytes(folder, path, data: bytes) -> Path:
-    with open_write(folder, path, binary=True) as handle:
-        handle.write(data)
-    return target(folder, path, create_dirs=False)
-
-
 def make_dirs(folder, path=".") -> Path:
     """``folder/path`` and its parents, none of them through a link."""
     return target(folder, Path(folder) / path / "_", create_dirs=True).parent
@@ -143,6 +137,9 @@ def replace_text(folder, path, text: str) -> Path:
     import tempfile
 
     fd, temporary = tempfile.mkstemp(dir=folder, prefix=".tmp-")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o644 & ~umask)  # as open_write makes files, not mkstemp's 0600
     with os.fdopen(fd, "w") as handle:
         handle.write(text)
     os.replace(temporary, target(folder, path, False))

@@ -19,7 +19,7 @@ import yaml
 from mcap.opcode import Opcode
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
-from pkg_common.safe_files import open_write, replace, write_text
+from pkg_common.safe_files import open_write, replace_text
 
 from .msgdefs import definition_text, type_hash
 
@@ -244,9 +244,8 @@ class BagWriter:
                                  self.files + current, self.custom_data)
 
     def _write_metadata(self) -> None:
-        write_text(self.folder, self.folder / "metadata.yaml.tmp",
-                   yaml.safe_dump(self.metadata(), sort_keys=False))
-        replace(self.folder, self.folder / "metadata.yaml.tmp", self.folder / "metadata.yaml")
+        replace_text(self.folder, self.folder / "metadata.yaml",
+                     yaml.safe_dump(self.metadata(), sort_keys=False))
 
     def close(self) -> dict:
         """Finish the last MCAP file (summary, footer) and write the final metadata.yaml."""
