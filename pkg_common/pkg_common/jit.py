@@ -36,8 +36,9 @@ _MISSED: list[str] = []  # the call that no ahead-of-time export admitted, if on
 class Kernel:
     """A function to compile, standing in for its numba dispatcher until the first call."""
 
-    def __init__(self, function):
+    def __init__(self, function, inline: bool = False):
         self.py_func, self.dispatcher, self.ahead = function, None, None
+        self.inline = inline
         self.__name__, self.__qualname__ = function.__name__, function.__qualname__
         self.__module__, self.__doc__ = function.__module__, function.__doc__
 
@@ -54,14 +55,19 @@ class Kernel:
         return self.dispatcher(*args)
 
 
-def compiled(function):
+def compiled(function=None, *, inline: bool = False):
     """``function`` compiled with numba (nopython, cached, releasing the GIL) at its first
-    call; the plain function when numba is disabled."""
+    call; the plain function when numba is disabled. ``@compiled(inline=True)``: its body is
+    copied into every compiled caller (numba's ``inline="always"``), for the small kernels a
+    step calls once, where the call itself costs more than the work (docs/decisions.md,
+    "Inlined kernels"). Python callers still call it as a function."""
+    if function is None:
+        return lambda f: compiled(f, inline=inline)
     if not ENABLED:
         return function
     if _READY:
-        return _njit(function)
-    kernel = Kernel(function)
+        return _njit(function, inline)
+    kernel = Kernel(function, inline)
     _KERNELS.append(kernel)
     return kernel
 
@@ -95,17 +101,17 @@ def _ahead_of_time() -> dict:
     return _AHEAD
 
 
-def _njit(function):
+def _njit(function, inline: bool = False):
     import numba
 
-    return numba.njit(cache=True, nogil=True)(function)
+    return numba.njit(cache=True, nogil=True, inline="always" if inline else "never")(function)
 
 
 def _materialize() -> None:
     global _READY
     for kernel in _KERNELS:
         if kernel.dispatcher is None:
-            kernel.dispatcher = _njit(kernel.py_func)
+            kernel.dispatcher = _njit(kernel.py_func, kernel.inline)
     _READY = True
     for name, module in list(sys.modules.items()):
         if not name.startswith("pkg_") or module is None:

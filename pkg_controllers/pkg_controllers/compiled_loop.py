@@ -76,7 +76,7 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
                           for k, name in enumerate(INTERNALS[kind])}}
 
 
-@compiled
+@compiled(inline=True)
 def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_limit, rows):
     """PlantRun.advance for step n: (next state, the drive applied, how it ended, at_limit);
     records z_n and F_n in ``rows``."""
@@ -114,7 +114,7 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
     return (nq, nqd, nz), drive, 0, at_limit
 
 
-@compiled
+@compiled(inline=True)
 def _record(n, state, dist, qn, qdn, rows):
     q, qd, _ = state
     for k in range(3):
@@ -125,7 +125,7 @@ def _record(n, state, dist, qn, qdn, rows):
         rows[7, n, k] = qdn[k]
 
 
-@compiled
+@compiled(inline=True)
 def _runner_effort(effort, limit):
     """LawRunner: a finite command saturated, else zeros and a restart at the next state."""
     if math.isfinite(effort[0]) and math.isfinite(effort[1]) and math.isfinite(effort[2]):
@@ -133,7 +133,7 @@ def _runner_effort(effort, limit):
     return (0.0, 0.0, 0.0), True
 
 
-@compiled
+@compiled(inline=True)
 def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
           at_limit, rows):
     """The rest of step n once the law has answered: the runner's checks, the record, the

@@ -107,7 +107,7 @@ class SlotineLi:
                                self._rule[1])
 
 
-@compiled
+@compiled(inline=True)
 def slotine_li_terms(t: float, trajectory, q, qd, gains, p_hat, geometry):
     """Q of eq (3) and what the adaptation needs: (Q, q^N, q̇^N, v̇, S, Yᵀ S).
     ``gains`` = (Λ, K_D), ``geometry`` = (L1, L2, g, paper)."""
@@ -131,7 +131,7 @@ def slotine_li_terms(t: float, trajectory, q, qd, gains, p_hat, geometry):
 GRADIENT, SIGMA, EMOD, DEADZONE, PROJECTION = 0, 1, 2, 3, 4  # the adaptation rules
 
 
-@compiled
+@compiled(inline=True)
 def adaptation_step(rule: int, p_hat, ys, s, dt: float, gain_inv, params):
     """p̂_{n+1} by the rule (pkg_controllers.robust_slotine_li's doc has their equations).
     ``params``: (σ | σ_e | e0, ramp, p̂₀ (3), p_min (3), p_max (3))."""
@@ -166,7 +166,7 @@ def adaptation_step(rule: int, p_hat, ys, s, dt: float, gain_inv, params):
     return m1, m2, mc + m1 + m2
 
 
-@compiled
+@compiled(inline=True)
 def gradient_step(p_hat, ys, gain_inv, dt: float):
     """p̂_{n+1} = p̂_n - dt G⁻¹ Yᵀ S_n, the explicit Euler step of dp̂/dt = -G⁻¹ Yᵀ S."""
     return (p_hat[0] - dt * gain_inv[0] * ys[0], p_hat[1] - dt * gain_inv[1] * ys[1],

@@ -22,14 +22,14 @@ from pkg_common.jit import compiled
 from .params import LuGreParams
 
 
-@compiled
+@compiled(inline=True)
 def force_of(axle, velocity: float, bristle_state: float, bristle_velocity: float) -> float:
     """F of eq (12); ``axle`` = LuGreParams.values (sigma0, sigma1, viscous, coulomb,
     stiction, stribeck_velocity, gaussian level)."""
     return axle[0] * bristle_state + axle[1] * bristle_velocity + axle[2] * velocity
 
 
-@compiled
+@compiled(inline=True)
 def lugre(velocity: float, bristle_state: float, axle) -> tuple:
     """(F, dz/dt) of eq (12) for one axle."""
     sigma0, coulomb, stiction, stribeck_velocity = axle[0], axle[3], axle[4], axle[5]

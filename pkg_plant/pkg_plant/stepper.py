@@ -53,7 +53,7 @@ class StepResult(NamedTuple):  # built every step: a NamedTuple, not a frozen da
     acceleration: tuple[float, float, float]  # q̈_n
 
 
-@compiled
+@compiled(inline=True)
 def euler_step(q, qd, z, drive, disturbance, dt: float, k, paper: bool, friction_on: bool,
                axle1, axle2, axle3, substeps: int) -> tuple:
     """One step dt: (q, q̇, z at t_{n+1}, F_n, q̈_n), ``substeps`` explicit Euler steps of
