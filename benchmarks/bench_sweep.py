@@ -25,10 +25,13 @@ from pathlib import Path
 
 import numpy as np
 from pkg_bringup.sweep import Axis, Spec, grid, run_point, run_sweep
+from pkg_controllers.compiled_loop import LoopBuffers
 
 
-def _point(args):
-    return run_point(*args)
+def _points(tasks):
+    """Several (spec, law, point) in one process, the loop's arrays reused as run_batch does."""
+    buffers = LoopBuffers()
+    return [run_point(*task, None, buffers) for task in tasks]
 
 
 class PeakMemory:
@@ -104,10 +107,11 @@ def map_of_many_points(count: int = 10_000, duration: float = 20.0) -> None:
 
 
 def overhead_of_a_point(spec: Spec, sample: list) -> tuple[float, float]:
-    """([s] the compiled loop alone, [s] the whole run_point) per point of ``sample``, medians
-    of each point's best of 3: what metrics, rows and set-up add to a point's loop; and, for
-    Slotine-Li, the C twin's time for the same steps (benchmarks/c_twin), the machine's
-    limit."""
+    """([s] the compiled loop alone, [s] the whole run_point as a batch runs it) per point of
+    ``sample``, medians of each point's best of 3: what metrics, rows and set-up add to a
+    point's loop, with the loop's arrays new for every point and reused (LoopBuffers, as
+    run_batch does); and, for Slotine-Li, the C twin's time for the same steps
+    (benchmarks/c_twin), the machine's limit."""
     import statistics
     import subprocess
 
@@ -117,27 +121,31 @@ def overhead_of_a_point(spec: Spec, sample: list) -> tuple[float, float]:
     from benchmarks import c_twin
     from benchmarks.bench_core import best_of
 
-    loops, points, twin_s = [], [], []
+    loops, fresh, reused, twin_s = [], [], [], []
     folder = Path(tempfile.mkdtemp(prefix="c_twin-"))
     twin = c_twin.build(folder)
+    buffers = LoopBuffers()
     for law, point in sample:
         values = point_values(spec, law, point)  # resolved by the client, as a sweep does
         inputs = c_twin.loop_inputs(spec.scenario, law, spec.duration, point)
-        loops.append(best_of(lambda inputs=inputs: run_compiled(*inputs), 3))
-        points.append(best_of(lambda law=law, point=point, values=values:
-                              run_point(spec, law, point, values), 3))
+        loops.append(best_of(lambda inputs=inputs: run_compiled(*inputs, buffers), 3))
+        fresh.append(best_of(lambda law=law, point=point, values=values:
+                             run_point(spec, law, point, values), 3))
+        reused.append(best_of(lambda law=law, point=point, values=values:
+                              run_point(spec, law, point, values, buffers), 3))
         if twin is not None and law == "slotine_li":
             c_twin.write_inputs(folder / "in.txt", inputs)
             done = subprocess.run([str(twin), str(folder / "in.txt"), "-", "3"], check=True,
                                   capture_output=True, text=True)
             twin_s.append(float(done.stdout) * inputs[-1])
-    loop, whole = statistics.median(loops), statistics.median(points)
-    print(f"a point in-process ({spec.duration:g} s, medians of {len(sample)}): run_point "
-          f"{whole:.3f} s, its compiled loop {loop:.3f} s: metrics, rows and set-up "
-          f"{(whole - loop) / loop:.0%} of the loop's time")
+    loop, new, whole = (statistics.median(x) for x in (loops, fresh, reused))
+    print(f"a point in-process ({spec.duration:g} s, medians of {len(sample)}): its compiled "
+          f"loop {loop:.4f} s; run_point with new arrays {new:.4f} s (metrics, rows, set-up "
+          f"and fresh memory {(new - loop) / loop:.0%} of the loop's time), with its arrays "
+          f"reused as a batch runs it {whole:.4f} s ({(whole - loop) / loop:.0%})")
     if twin_s:
         limit = statistics.median(twin_s)
-        print(f"the C twin's time for a Slotine-Li point's steps: {limit:.3f} s "
+        print(f"the C twin's time for a Slotine-Li point's steps: {limit:.4f} s "
               f"({1 / limit:.1f} points/s a worker at the machine's limit)")
     return loop, whole
 
@@ -157,8 +165,9 @@ def main(points: int = 400, serial_points: int = 30) -> None:
               for i in sorted(rng.choice(per_law, serial_points // len(spec.laws),
                                          replace=False))]
     t0 = time.perf_counter()
+    buffers = LoopBuffers()
     for law, point in sample:
-        run_point(spec, law, point)
+        run_point(spec, law, point, None, buffers)
     serial_rate = len(sample) / (time.perf_counter() - t0)
     print(f"serial in-process loop: {serial_rate:.2f} points/s "
           f"({serial_rate * 20:.0f}x real time)")
@@ -169,7 +178,7 @@ def main(points: int = 400, serial_points: int = 30) -> None:
     cores = os.cpu_count() or 1
     t0 = time.perf_counter()
     with ProcessPoolExecutor(cores) as pool:
-        list(pool.map(_point, [(spec, law, point) for law, point in sample * cores]))
+        list(pool.map(_points, [[(spec, law, point) for law, point in sample]] * cores))
     parallel_rate = len(sample) * cores / (time.perf_counter() - t0)
     print(f"plain process pool on {cores} cores (no Dask): {parallel_rate:.2f} points/s = "
           f"{parallel_rate / serial_rate:.2f}x the serial loop: this machine's parallel limit")

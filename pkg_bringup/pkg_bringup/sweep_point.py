@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 from pkg_controllers.closed_loop import run_closed_loop
+from pkg_controllers.compiled_loop import LoopBuffers
 
 from pkg_analysis import metrics
 
@@ -21,12 +22,15 @@ COLUMNS = ("rms_1", "rms_2", "rms_3", "max_abs_1", "max_abs_2", "max_abs_3", "tv
            "p_hat_3_before_breakdown", "p_hat_3_max", "alpha_at_bound", "worker")
 
 
-def run_point(spec: Spec, law: str, point: dict, values: dict | None = None) -> dict:
+def run_point(spec: Spec, law: str, point: dict, values: dict | None = None,
+              buffers: LoopBuffers | None = None) -> dict:
     """One closed loop, as the graph would run it; the metrics of its settled window.
     ``values``: the nodes' parameter values, resolved by the client (``point_values``), so
-    that a worker needs the packages alone: no ROS environment, no scenario files."""
+    that a worker needs the packages alone: no ROS environment, no scenario files.
+    ``buffers``: reused from the caller's previous point (the loop's arrays are read here and
+    not kept)."""
     values = values if values is not None else point_values(spec, law, point)
-    result = run_loop(values)
+    result = run_loop(values, buffers=buffers)
     row = metrics_row(result, spec, metrics.settled_start(result.t, spec.settle))
     row["alpha_at_bound"] = alpha_at_bound(result, values["controller"])
     return row
@@ -42,26 +46,34 @@ def alpha_at_bound(result, controller: dict) -> float | None:
     return float(np.mean(raw[np.isfinite(raw)] > bound))
 
 
+def _first_row(mask: np.ndarray) -> int | None:
+    """The first row of the (N, k) ``mask`` with a true entry (np.flatnonzero on the flat
+    array: a tenth of the time of ``mask.any(axis=1)`` over (N, 3))."""
+    flat = np.flatnonzero(mask)
+    return int(flat[0]) // mask.shape[1] if len(flat) else None
+
+
 def metrics_row(result, spec: Spec, start: float) -> dict:
     error = result.q - result.q_nominal
     row = {}
-    window = result.t >= start
-    finite = np.all(np.isfinite(error), axis=1)
-    too_far = np.flatnonzero(~finite | (np.abs(error) > spec.max_error).any(axis=1))
+    first = int(np.searchsorted(result.t, start))  # t is increasing: the window is a suffix
+    window = slice(first, None)
+    lost = ~np.isfinite(error)
+    far = _first_row(lost | (np.abs(error) > spec.max_error))
     diverged_at = None
     if result.failure is not None:
         diverged_at = float(result.t[-1] + (result.t[1] - result.t[0] if len(result.t) > 1
                                             else 0.0))
-    if len(too_far):
-        diverged_at = float(result.t[too_far[0]]) if diverged_at is None else \
-            min(diverged_at, float(result.t[too_far[0]]))
+    if far is not None:
+        diverged_at = float(result.t[far]) if diverged_at is None else \
+            min(diverged_at, float(result.t[far]))
     # the report's own figures, but its integrals
     tracking = metrics.tracking(result.t[window], error[window], integrals=False)
     effort = metrics.effort(result.effort[window])
     for k in range(3):
         row[f"rms_{k + 1}"] = float(tracking["rms"][k])
         row[f"max_abs_{k + 1}"] = float(tracking["max_abs"][k])
-        row[f"tv_{k + 1}"] = float(effort["total_variation"][k]) if window.sum() > 1 \
+        row[f"tv_{k + 1}"] = float(effort["total_variation"][k]) if len(result.t) - first > 1 \
             else math.nan
     row["diverged"] = diverged_at is not None
     row["diverged_at"] = diverged_at
@@ -75,8 +87,8 @@ def metrics_row(result, spec: Spec, start: float) -> dict:
     if p3 is not None and len(p3) and diverged_at is not None:
         # the breakdown: |e| first beyond a tenth of --max-error (the blow-up's start, which
         # may come seconds before the plant's bounds end the run); p̂3 0.5 s before it
-        beyond = np.flatnonzero(~finite | (np.abs(error) > spec.max_error / 10).any(axis=1))
-        onset = float(result.t[beyond[0]]) if len(beyond) else diverged_at
+        beyond = _first_row(lost | (np.abs(error) > spec.max_error / 10))
+        onset = float(result.t[beyond]) if beyond is not None else diverged_at
         before = np.searchsorted(result.t, onset - BEFORE_BREAKDOWN)
         row["p_hat_3_before_breakdown"] = float(p3[min(before, len(p3) - 1)])
     return row
@@ -94,20 +106,22 @@ def run_batch(spec_dict: dict, tasks: list) -> list:
                                                 spec_dict["axes"]),
                 spec_dict["scenario"], spec_dict["duration"], spec_dict["settle"],
                 spec_dict["max_error"])
-    rows = []
+    rows, buffers = [], LoopBuffers()
     for law, point, values in tasks:
-        row = run_point(spec, law, point, values)
+        row = run_point(spec, law, point, values, buffers)
         rows.append({"law": law, **point, **row, "worker": where})
     return rows
 
 
-def run_loop(values: dict, compiled: bool = True):
+def run_loop(values: dict, compiled: bool = True, buffers: LoopBuffers | None = None):
     """The in-process closed loop of the nodes' parameter ``values`` (a LoopResult); a
-    built-in law runs it compiled unless ``compiled`` is false (pkg_controllers.closed_loop)."""
+    built-in law runs it compiled unless ``compiled`` is false (pkg_controllers.closed_loop),
+    into ``buffers`` where given."""
     stepper, law, initial, settings, disturbance, controller = loop_parts(values)
     return run_closed_loop(stepper, law, initial, settings.duration, settings.dt, disturbance,
                            effort_limit=controller["effort_limit"], settings=settings,
-                           observe_applied=controller["observe_applied"], compiled=compiled)
+                           observe_applied=controller["observe_applied"], compiled=compiled,
+                           buffers=buffers)
 
 
 def loop_parts(values: dict):

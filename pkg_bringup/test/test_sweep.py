@@ -48,9 +48,10 @@ def test_a_point_equals_the_closed_loop_run_alone_bit_for_bit(tmp_path):
                             PlantState.make((0.6, -0.4, 0.0)), 6.0)
         e = (r.q - r.q_nominal)[r.t >= 5.0]
         q = r.effort[r.t >= 5.0]
-        # Σ over the window per axle (axis 0), as the report sums: exact, not approx
-        rms = np.sqrt(np.mean(e**2, axis=0))
-        tv = np.abs(np.diff(q, axis=0)).sum(axis=0)
+        # Σ over the window of each axle's own series, as the report sums (numpy's pairwise
+        # sum of one joint's values): exact, not approx
+        rms = [np.sqrt(np.mean(e[:, k] ** 2)) for k in range(3)]
+        tv = [np.abs(np.diff(q[:, k])).sum() for k in range(3)]
         for k in range(3):
             assert float(written[f"rms_{k + 1}"]) == float(rms[k])
             assert float(written[f"max_abs_{k + 1}"]) == float(np.abs(e[:, k]).max())

@@ -20,7 +20,7 @@ from pkg_plant.stepper import ZERO3, PlantState, PlantStepper
 
 from pkg_common import jit
 
-from .compiled_loop import LEFT_BOUNDS, SATURATED, law_kernel, run_compiled
+from .compiled_loop import LEFT_BOUNDS, SATURATED, LoopBuffers, law_kernel, run_compiled
 from .law_runner import LawRunner
 
 
@@ -46,13 +46,15 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
                     dt: float = 0.001, disturbance: Callable[[float], tuple] | None = None,
                     effort_limit: float = 1.0e5, progress: Callable[[int, int], None] | None
                     = None, settings: RunSettings | None = None,
-                    observe_applied: bool = True, compiled: bool = True) -> LoopResult:
+                    observe_applied: bool = True, compiled: bool = True,
+                    buffers: LoopBuffers | None = None) -> LoopResult:
     """``settings``: the plant's run settings (bounds, its own effort limit); by default
     those of a plant node with this ``dt`` and ``duration``. ``observe_applied``: the
     controller's parameter of that name (:class:`LawRunner`). ``compiled``: a built-in law
     with a kernel runs the whole loop compiled (:mod:`.compiled_loop`, equal bit for bit);
     false, with ``progress`` or with numba disabled, every law runs the loop below, step by
-    step."""
+    step. ``buffers``: where the compiled loop writes (:class:`LoopBuffers`); the result's
+    arrays are then valid until the next loop given them."""
     settings = settings or RunSettings(duration=duration, dt=dt, effort_limit=effort_limit)
     plant = PlantRun(stepper, settings.validate(), initial)
     steps = round(duration / dt)
@@ -60,7 +62,7 @@ def run_closed_loop(stepper: PlantStepper, law, initial: PlantState, duration: f
     kernel = law_kernel(law) if compiled and progress is None and jit.ENABLED else None
     if kernel is not None:
         return _compiled_run(kernel, stepper, plant, settings, initial, disturbance,
-                             effort_limit, observe_applied, dt, steps)
+                             effort_limit, observe_applied, dt, steps, buffers)
     runner = LawRunner(law, effort_limit, dt, observe_applied)
     keys = ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
             "qd_nominal")
@@ -116,19 +118,19 @@ def disturbance_table(disturbance, times_ns: np.ndarray) -> np.ndarray:
 
 
 def _compiled_run(kernel, stepper, plant, settings, initial, disturbance, effort_limit,
-                  observe_applied, nominal_dt, steps) -> LoopResult:
+                  observe_applied, nominal_dt, steps, buffers) -> LoopResult:
     kind, law_args = kernel
     times_ns = np.arange(steps, dtype=np.int64) * settings.dt_ns
     out = run_compiled(kind, law_args, stepper.kernel_args, settings, initial,
                        disturbance_table(disturbance, times_ns), effort_limit, observe_applied,
-                       nominal_dt, steps)
-    count, rows = out["count"], out["rows"][:, :out["count"]]
+                       nominal_dt, steps, buffers)
+    count, rows = out["count"], out["rows"]
     failure = None
     if out["ended"] == SATURATED:
         failure = saturation_failure(settings, tuple(rows[2, -1]), out["info"], count - 1)
     elif out["ended"] == LEFT_BOUNDS:
         failure = bounds_failure(settings, PlantState(*out["last"]), count - 1)
-    arrays = {k: rows[i].copy() for i, k in enumerate(
+    arrays = {k: rows[i] for i, k in enumerate(  # views: no second copy of fresh memory
         ("q", "qd", "effort", "disturbance", "friction", "bristle_state", "q_nominal",
          "qd_nominal"))}
     return LoopResult(t=np.arange(count) * settings.dt_ns / 1e9, internals=out["internals"],

@@ -44,13 +44,35 @@ def law_kernel(law):
     return None
 
 
+class LoopBuffers:
+    """Arrays for the loop to write into, kept by a caller that runs many loops and reads
+    each one's results before the next (a sweep's batch): fresh memory costs a 20 s point
+    about as much as its arithmetic (docs/decisions.md, "A point's fresh memory"). A result
+    written here is valid until the next loop that is given the same buffers."""
+
+    def __init__(self):
+        self._arrays: dict = {}
+
+    def get(self, kind: int, steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """(rows (8, ≥steps, 3), internals (k, ≥steps)) for a loop of ``kind``."""
+        rows, internals = self._arrays.get(kind, (None, None))
+        if rows is None or rows.shape[1] < steps:
+            rows, internals = np.empty((8, steps, 3)), np.empty((len(INTERNALS[kind]), steps))
+            self._arrays[kind] = rows, internals
+        return rows, internals
+
+
 def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, effort_limit,
-                 observe_applied: bool, nominal_dt: float, steps: int) -> dict:
+                 observe_applied: bool, nominal_dt: float, steps: int,
+                 buffers: LoopBuffers | None = None) -> dict:
     """The loop's arrays (and how it ended) for ``steps`` steps; ``disturbance``: (steps, 3).
-    ``effort_limit``, ``observe_applied``, ``nominal_dt``: the LawRunner's."""
+    ``effort_limit``, ``observe_applied``, ``nominal_dt``: the LawRunner's. The arrays are
+    views of new memory, or of ``buffers`` where given."""
     s = settings
-    rows = np.empty((8, steps, 3))
-    internals = np.empty((steps, len(INTERNALS[kind])))
+    if buffers is None:
+        rows, internals = np.empty((8, steps, 3)), np.empty((len(INTERNALS[kind]), steps))
+    else:
+        rows, internals = buffers.get(kind, steps)
     fixed = (float(s.dt), int(s.dt_ns), float(s.effort_limit), float(s.saturation_limit),
              float(s.max_position), float(s.max_velocity), int(s.delay_steps),
              float(effort_limit), bool(observe_applied), float(nominal_dt))
@@ -71,9 +93,9 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
         count, ended, info, last = _rfpt_loop(
             trajectory, gains, plant_args, fixed, state,
             np.ascontiguousarray(disturbance, dtype=float), rows, internals)
-    return {"count": count, "ended": ended, "info": info, "last": last, "rows": rows,
-            "internals": {name: internals[:count, k].copy()
-                          for k, name in enumerate(INTERNALS[kind])}}
+    return {"count": count, "ended": ended, "info": info, "last": last,
+            "rows": rows[:, :count], "internals": {name: internals[k, :count]
+                                                   for k, name in enumerate(INTERNALS[kind])}}
 
 
 @compiled(inline=True)
@@ -167,8 +189,8 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule,
         q, qd, _ = state
         effort, qn, qdn, _, s, ys = slotine_li_terms(t, trajectory, q, qd, gains, p_hat,
                                                      geometry)
-        internals[n, 0], internals[n, 1], internals[n, 2] = p_hat
-        internals[n, 3], internals[n, 4], internals[n, 5] = s
+        internals[0, n], internals[1, n], internals[2, n] = p_hat
+        internals[3, n], internals[4, n], internals[5, n] = s
         if adapt:
             p_hat = adaptation_step(rule, p_hat, ys, s, dt, gain_inv, params)
         state, _, ended, at_limit, restart = _step(n, effort, effort_limit, disturbance, state,
@@ -214,10 +236,10 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         has_x, has_prev, prev_qd = True, True, qd
         step_index += 1
         last_effort = effort
-        internals[n, 0], internals[n, 1], internals[n, 2] = alpha, alpha_raw, lambda_n
-        internals[n, 3], internals[n, 4] = k_n, xi
-        internals[n, 5], internals[n, 6], internals[n, 7] = x
-        internals[n, 8] = 1.0 if out else 0.0
+        internals[0, n], internals[1, n], internals[2, n] = alpha, alpha_raw, lambda_n
+        internals[3, n], internals[4, n] = k_n, xi
+        internals[5, n], internals[6, n], internals[7, n] = x
+        internals[8, n] = 1.0 if out else 0.0
         state, applied, ended, at_limit, restart = _step(
             n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
             at_limit, rows)
@@ -255,9 +277,9 @@ def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, i
             t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x)
         has_x, has_prev, prev_qd = True, True, qd
         last_effort = effort
-        internals[n, 0], internals[n, 1] = h_norm, sigma
-        internals[n, 2], internals[n, 3], internals[n, 4] = x
-        internals[n, 5] = 1.0 if out else 0.0
+        internals[0, n], internals[1, n] = h_norm, sigma
+        internals[2, n], internals[3, n], internals[4, n] = x
+        internals[5, n] = 1.0 if out else 0.0
         state, applied, ended, at_limit, restart = _step(
             n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
             at_limit, rows)
