@@ -164,8 +164,10 @@ def main(points: int = 400, serial_points: int = 30) -> None:
     sample = [tasks[k * per_law + int(i)] for k in range(len(spec.laws))
               for i in sorted(rng.choice(per_law, serial_points // len(spec.laws),
                                          replace=False))]
-    t0 = time.perf_counter()
     buffers = LoopBuffers()
+    for law in spec.laws:  # each law's loop loaded from numba's cache before it is timed
+        run_point(spec, law, sample[0][1], None, buffers)
+    t0 = time.perf_counter()
     for law, point in sample:
         run_point(spec, law, point, None, buffers)
     serial_rate = len(sample) / (time.perf_counter() - t0)

@@ -10,16 +10,11 @@ from __future__ import annotations
 import json
 import threading
 import time
+from functools import partial
 from pathlib import Path
 
 from pkg_common.messages import decode_effort, graph_qos
-from pkg_common.names import (
-    CLOCK,
-    DISTURBANCE,
-    FRICTION,
-    JOINT_COMMANDS,
-    JOINT_STATES,
-)
+from pkg_common.names import CLOCK, DISTURBANCE, FRICTION, JOINT_COMMANDS, JOINT_STATES
 from pkg_common.parameters import declare
 from pkg_common.process_state import cpu_wait_s
 from pkg_common.runner import (
@@ -40,6 +35,7 @@ from sensor_msgs.msg import JointState
 
 from pkg_common import jit
 
+from . import plant_reports as reports
 from .lockstep_watch import LockstepWatch
 from .protocol import PeriodStats, PlantRun
 from .realtime_loop import RealtimeLoop
@@ -73,12 +69,12 @@ class PlantNode(Node):
         self.pub_friction = self.create_publisher(JointState, FRICTION, out_qos)
         self.pub_clock = self.create_publisher(Clock, CLOCK, out_qos)
         # Each input from its one publisher (pkg_common.sources): a stranger is named, refused.
-        self.sub_command = SingleSource(self, JointState, JOINT_COMMANDS, self._on_command,
-                                        graph_qos())
+        self.sub_command = SingleSource(self, JointState, JOINT_COMMANDS,
+                                        partial(self._on_input, JOINT_COMMANDS), graph_qos())
         self.sub_disturbance = None
         if settings.use_disturbance:
             self.sub_disturbance = SingleSource(self, JointState, DISTURBANCE,
-                                                self._on_disturbance, graph_qos())
+                                                partial(self._on_input, DISTURBANCE), graph_qos())
         self.sources = [src for src in (self.sub_command, self.sub_disturbance) if src]
         # After the endpoints: discovery proceeds in the middleware's threads while the
         # compiled stepper loads (ahead of time: 0.1 s; numba's import and cache: 0.65 s).
@@ -122,14 +118,10 @@ class PlantNode(Node):
     def _running(self) -> bool:
         return self._started_wall is not None and not self.done.done()
 
-    def _on_command(self, data: bytes) -> None:
-        self._on_input(JOINT_COMMANDS, self.plant.offer_command, data)
-
-    def _on_disturbance(self, data: bytes) -> None:
-        self._on_input(DISTURBANCE, self.plant.offer_disturbance, data)
-
-    def _on_input(self, topic: str, offer, data: bytes) -> None:
-        """A command or disturbance: decoded, checked, offered to PlantRun (``offer``)."""
+    def _on_input(self, topic: str, data: bytes) -> None:
+        """A command or disturbance: decoded, checked, offered to PlantRun."""
+        offer = self.plant.offer_command if topic == JOINT_COMMANDS else \
+            self.plant.offer_disturbance
         stamp, effort, reason = decode_effort(data)
         if reason is not None:
             return self._refuse(topic, reason)
@@ -181,44 +173,25 @@ class PlantNode(Node):
 
     def _watchdog(self, events) -> bool:
         """Log the inputs' outage events at once; False when one ends the run."""
-        s = self.settings
         for event in events:
-            line = event.describe(s.input_timeout, s.outage_limit)
-            if event.kind != "end":  # who should have sent it
-                source = next((src for src in self.sources if src.topic == event.topic), None)
-                line += f" [publisher: {source.describe_publishers() or 'none'}]" \
-                    if source else ""
+            line = reports.outage_line(event, self.settings, self.sources)
             if event.kind == "fatal":
                 self._finish(EXIT_FAILURE, line)
                 return False
             if event.kind == "start":
-                self.get_logger().warn(f"{line}; {event.topic} "
-                                       + ("dropped" if event.topic == DISTURBANCE else
-                                          f"answered with stale_action={s.stale_action}"))
+                self.get_logger().warn(line)
             else:
                 self.get_logger().info(line)
         return True
 
     # ---- start gate, watchdog, end -------------------------------------------------------
     def _peers_missing(self) -> str | None:
-        need = self.settings.min_subscribers
-        for source in self.sources:
-            if source.publisher_count() > 1:
-                self._finish(EXIT_FAILURE, (
-                    f"{source.publisher_count()} publishers on {source.topic} before the "
-                    f"start: {source.describe_publishers()}; the plant accepts one (another "
-                    "graph or a stranger in this ROS_DOMAIN_ID?)"))
-                return "a single publisher per input"
-        if self.pub_state.get_subscription_count() < need:
-            return f"{need} subscriber(s) on {JOINT_STATES}"
-        # Both modes: a realtime run that started before the command path had matched began
-        # with an outage (0.21 s of silence in a no-fault FPT/SVD run).
-        if need > 0:
-            if self.sub_command.publisher_count() < 1:
-                return f"a publisher on {JOINT_COMMANDS}"
-            if self.sub_disturbance is not None and self.sub_disturbance.publisher_count() < 1:
-                return f"a publisher on {DISTURBANCE}"
-        return None
+        missing, fatal = reports.start_gate(
+            self.settings, self.sources, self.pub_state.get_subscription_count(),
+            self.sub_command, self.sub_disturbance)
+        if fatal is not None:
+            self._finish(EXIT_FAILURE, fatal)
+        return missing
 
     def _on_timer(self) -> None:
         if self.done.done():
@@ -242,9 +215,7 @@ class PlantNode(Node):
         if s.sync != "lockstep":
             if self._awaiting_answer:
                 if now - self._started_wall > s.start_timeout:
-                    self._finish(EXIT_FAILURE, f"no answer to the first state within "
-                                 f"start_timeout={s.start_timeout} s: waiting for "
-                                 f"{' and '.join(self._first_missing())}")
+                    self._finish(EXIT_FAILURE, reports.unanswered_first_state(self.plant))
                 else:
                     with self._inputs:
                         self.plant.counts["resends"] += 1
@@ -252,10 +223,7 @@ class PlantNode(Node):
             return
         action = self.watch.check(now, self.plant.step, self._awaiting)
         if action == "timeout":
-            self._finish(EXIT_FAILURE, (
-                f"no {' and '.join(self.plant.missing())} stamped "
-                f"t={self.plant.step * s.dt:.3f} s for step {self.plant.step} within "
-                f"command_timeout={s.input_timeout} s"))
+            self._finish(EXIT_FAILURE, reports.lockstep_timeout(self.plant))
         elif action == "resend":
             self.plant.counts["resends"] += 1
             self._publish_state()
@@ -280,15 +248,10 @@ class PlantNode(Node):
             if not self._awaiting_answer:
                 self.loop.start()
 
-    def _first_missing(self) -> list[str]:
-        missing = [] if self.plant.command is not None else [JOINT_COMMANDS]
-        if self.settings.use_disturbance and self.plant.disturbance is None:
-            missing.append(DISTURBANCE)
-        return missing
-
     def _first_answers(self) -> None:
         """Realtime: start the loop once every input answered the first state."""
-        if self._awaiting_answer and not self._first_missing() and not self.done.done():
+        if self._awaiting_answer and not self.done.done() and \
+                not reports.first_missing(self.plant):
             self._awaiting_answer = False
             self.get_logger().info("plant: the first state is answered; realtime loop running")
             self.plant.start_watches(time.monotonic_ns())  # silence counts from here
@@ -313,21 +276,11 @@ class PlantNode(Node):
             self.done.set_result(code)
 
     def _write_status(self, code: int, message: str | None, wall_s: float) -> None:
-        """The run's figures for run_experiment's verdict and report (``status_file``)."""
         path = self._values.get("status_file")
         if not path:
             return
-        s, plant = self.settings, self.plant
-        status = {"node": "plant", "code": code, "failure": message, "sync": s.sync,
-                  "steps": plant.step, "wall_s": round(wall_s, 3), "counts": dict(plant.counts),
-                  "refused_by_topic": {src.topic: src.chain.refused for src in self.sources},
-                  "strangers": [x for src in self.sources for x in src.strangers]}
-        if s.sync == "realtime":
-            status["realtime"] = self.periods.quality(plant.step, plant.counts["stale"])
-            status["inputs"] = plant.quality()
-        else:
-            status["slow_inputs"] = self.watch.slow_inputs
-            status["own_stalls"] = self.watch.own_stalls
+        status = reports.status_record(code, message, wall_s, self.plant, self.sources,
+                                       self.periods, self.watch)
         try:
             write_text(Path(path).parent, path, json.dumps(status, indent=1) + "\n")
         except OSError as err:
