@@ -28,6 +28,15 @@ def graph_qos(depth: int = 10000, transient_local: bool = False) -> QoSProfile:
     )
 
 
+def matching_qos(offered: list, depth: int) -> QoSProfile:
+    """A reader of ``depth`` that matches every offered profile (rosbag2's offered_qos dicts):
+    reliable and transient-local only where every publisher offers it."""
+    if not all(q["reliability"] == "reliable" for q in offered):
+        return QoSProfile(depth=depth, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
+    return graph_qos(depth, all(q["durability"] == "transient_local" for q in offered))
+
+
 def ns_to_stamp(ns: int) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 

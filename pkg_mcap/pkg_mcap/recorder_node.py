@@ -15,43 +15,33 @@ recorder then exits with EXIT_FAILURE. In a process of its own the recorder runs
 SCHED_BATCH (``batch_scheduling``, :func:`pkg_common.runner.batch_scheduling`): it observes
 the graph and should not slow the lockstep round trip down.
 
-log_time is the time of receipt: the middleware's receive timestamp (system time), or with
-``sim_clock:=true`` the message's own header stamp (for a message without one, the newest
-stamp recorded before it), so that a lockstep run's bag is on simulated time without a second
-/clock subscription for a time source (one log time per message, not per drain:
+log_time is the time of receipt, or with ``sim_clock:=true`` the message's own stamp
+(:class:`pkg_mcap.recording.LogTimes`; one log time per message, not per drain:
 docs/decisions.md).
 """
 
 from __future__ import annotations
 
-import errno
 import time
 from datetime import datetime
 from pathlib import Path
 
-from pkg_common.messages import graph_qos
-from pkg_common.names import CLOCK, JOINT_STATES, PARAMETER_EVENTS
+from pkg_common.messages import matching_qos
+from pkg_common.names import JOINT_STATES, PARAMETER_EVENTS
 from pkg_common.parameters import declare
 from pkg_common.process_state import cpu_wait_s
-from pkg_common.runner import (
-    EXIT_FAILURE,
-    EXIT_OK,
-    batch_scheduling,
-    run_node,
-    stall_line,
-)
+from pkg_common.runner import EXIT_FAILURE, EXIT_OK, batch_scheduling, run_node, stall_line
 from pkg_common.validation import ParameterError
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 from rclpy.task import Future
 
+from . import recording
 from .bag_writer import BagWriter, qos_dict
-from .cdr import CdrError, stamp_ns
 from .graph_provenance import NODES, GraphProvenance
 from .msgdefs import DefinitionError, has_header
-from .recording import SequenceCheck, message_class, mount_point, read_provenance  # noqa: F401
 
 SKIPPED = {"/rosout", "/parameter_events"}
 # Messages a topic's reader holds between two drains: twice a publisher's history, so that
@@ -80,26 +70,10 @@ class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__(self.NODE_NAME, **kwargs)
         v = declare(self, parameters())  # nothing live: every one read-only
-        for name in ("flush_period", "discovery_period", "drain_period"):
-            if v[name] <= 0:
-                raise ParameterError(name, v[name], "must be > 0 s")
-        if v["drain_period"] > DRAIN_PERIOD_MAX:
-            raise ParameterError("drain_period", v["drain_period"],
-                                 f"must be <= {DRAIN_PERIOD_MAX} s (the readers hold "
-                                 f"{RECORDER_DEPTH} messages a topic between drains)")
-        if isinstance(v["max_publishers"], bool) or not 0 <= v["max_publishers"] <= 1000:
-            raise ParameterError("max_publishers", v["max_publishers"],
-                                 "an integer in 0..1000 (0 = any number)")
-        if isinstance(v["max_bag_size"], bool) or v["max_bag_size"] < 0:
-            raise ParameterError("max_bag_size", v["max_bag_size"], "bytes >= 0 (0 = no split)")
-        if not v["max_bag_duration"] >= 0:
-            raise ParameterError("max_bag_duration", v["max_bag_duration"],
-                                 "seconds >= 0 (0 = no split)")
-        if v["compression"] not in ("zstd", "lz4", "none"):
-            raise ParameterError("compression", v["compression"], "one of zstd, lz4, none")
+        recording.check_parameters(v, DRAIN_PERIOD_MAX, RECORDER_DEPTH)
         output = v["output"] or datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
         self.wanted = {t for t in v["topics"] if t}
-        custom = read_provenance(v["provenance_file"])
+        custom = recording.read_provenance(v["provenance_file"])
         try:
             self.bag = BagWriter(Path(output), compression=v["compression"],
                                  chunk_size=v["chunk_size"], max_bag_size=v["max_bag_size"],
@@ -110,7 +84,7 @@ class RecorderNode(Node):
         # never added to an executor: its subscriptions are only taken from by drain()
         self._reader = Node(f"{self.get_name()}_reader", context=self.context)
         self.lost: dict[str, int] = {}  # topic -> messages the middleware reported lost
-        self.sequences: dict[str, SequenceCheck] = {}
+        self.sequences: dict[str, recording.SequenceCheck] = {}
         self.exit_code = EXIT_OK  # run_node's, after the shutdown hook
         self.done = Future()  # completed only when the recorder cannot go on (a full disk)
         self._write_error: OSError | None = None
@@ -122,9 +96,7 @@ class RecorderNode(Node):
         # stranger in the domain): named once, and the recorder fails. 0 = any number.
         self._max_publishers = v["max_publishers"]
         self._crowded: set[str] = set()
-        self._sim_clock = v["sim_clock"]
-        self._sim_ns = 0  # sim_clock: the newest stamp recorded so far
-        self._headers: dict[str, bool] = {}
+        self._times = recording.LogTimes(v["sim_clock"])
         # no provenance file: the nodes were started by hand; ask them (graph_provenance)
         self._graph = None if custom else GraphProvenance(self, self._provenance_read,
                                                           scenario=v["scenario"])
@@ -140,27 +112,22 @@ class RecorderNode(Node):
 
     def _subscribe(self, topic: str, type_name: str, offered: list) -> None:
         try:
-            cls = message_class(type_name)
+            cls = recording.message_class(type_name)
             self.bag.add_topic(topic, type_name, offered)
-            self._headers[topic] = has_header(type_name)
+            self._times.headers[topic] = has_header(type_name)
         except (ImportError, AttributeError, DefinitionError, ValueError) as err:
             self.get_logger().warn(f"cannot record {topic} ({type_name}): {err}",
                                    throttle_duration_sec=10.0)
             return
-        reliable = all(q["reliability"] == "reliable" for q in offered)
-        transient = all(q["durability"] == "transient_local" for q in offered)
-        # a deep reader history absorbs bursts while the callback catches up
-        qos = graph_qos(RECORDER_DEPTH, transient_local=transient) if reliable else QoSProfile(
-            depth=RECORDER_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
-            durability=DurabilityPolicy.VOLATILE)
-        sub = self._reader.create_subscription(
-            cls, topic, lambda data: None, qos, raw=True,  # never called: drain() takes
+        sub = self._reader.create_subscription(  # a deep history absorbs bursts
+            cls, topic, lambda data: None, matching_qos(offered, RECORDER_DEPTH), raw=True,
+            # the callback is never called: drain() takes
             event_callbacks=SubscriptionEventCallbacks(
                 message_lost=lambda info, topic=topic: self._on_lost(topic, info)))
         for handler in sub.event_handlers:  # the lost events run on the spun node
             self._reader.remove_waitable(handler)
             self.add_waitable(handler)
-        self.sequences[topic] = SequenceCheck()
+        self.sequences[topic] = recording.SequenceCheck()
         if topic == PARAMETER_EVENTS:  # every node publishes there, volatile: not checked
             self.sequences[topic].several = True
         self.subscriptions_by_topic[topic] = sub
@@ -199,21 +166,9 @@ class RecorderNode(Node):
             self._discovery.cancel()
 
     def _on_message(self, topic: str, data: bytes, received_ns: int) -> None:
-        """Write one message: publish_time = its header stamp; log_time = when the middleware
-        received it (or with sim_clock the newest stamp recorded so far)."""
-        stamp = None
-        if self._headers.get(topic) or topic == CLOCK:
-            try:
-                stamp = stamp_ns(data)
-            except CdrError:
-                pass
-        if self._sim_clock:  # the message's own stamp: a replay then sends one per period
-            if stamp is not None and stamp > self._sim_ns:
-                self._sim_ns = stamp
-            log_time = stamp if stamp is not None else self._sim_ns
-        else:
-            log_time = received_ns
-        self.bag.write(topic, data, log_time, stamp if topic != CLOCK else None)
+        """Write one message, stamped by :class:`LogTimes`."""
+        log_time, publish_time = self._times.of(topic, data, received_ns)
+        self.bag.write(topic, data, log_time, publish_time)
         if self._graph is not None and topic == JOINT_STATES:  # the run has begun
             self._graph.run_began()
 
@@ -228,21 +183,8 @@ class RecorderNode(Node):
 
     def _take_all(self, topic: str, sub) -> int:
         """Take every message waiting on ``sub``."""
-        taken, check = 0, self.sequences[topic]
-        while True:
-            try:
-                with sub.handle:
-                    result = sub.handle.take_message(sub.msg_type, sub.raw)
-            except Exception:  # noqa: BLE001 (a destroyed handle at shutdown)
-                return taken
-            if result is None or result[0] is None:
-                return taken
-            info = result[1]
-            number = info.get("publication_sequence_number")
-            if number is not None:  # None: an rmw that does not number them
-                check.see(number)
-            self._on_message(topic, result[0], info["received_timestamp"])
-            taken += 1
+        return recording.take_all(sub, self.sequences[topic], lambda data, received_ns:
+                                  self._on_message(topic, data, received_ns))
 
     def drain(self) -> int:
         """Take what the middleware holds for us (every drain_period, and at shutdown);
@@ -295,11 +237,8 @@ class RecorderNode(Node):
         for timer in self._write_timers:
             timer.cancel()
         taken = sum(t.count for t in self.bag.topics.values())
-        what = "no space left" if err.errno == errno.ENOSPC else (err.strerror or str(err))
-        self.get_logger().error(
-            f"recorder: {what} on {mount_point(self.bag.folder)} after {taken} messages; "
-            f"the bag holds those that reached the disk, at least the {self._durable} "
-            f"flushed before it (scripts/bag.sh info {self.bag.folder})")
+        self.get_logger().error(recording.cannot_write_line(err, self.bag.folder, taken,
+                                                            self._durable))
         self.exit_code = EXIT_FAILURE
         if not self.done.done():
             self.done.set_result(EXIT_FAILURE)

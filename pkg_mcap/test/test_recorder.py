@@ -268,7 +268,7 @@ def test_messages_a_full_reader_overwrote_are_found_by_their_sequence_numbers(ro
 
 
 def test_the_sequence_check_counts_gaps_of_one_publisher_only():
-    from pkg_mcap.recorder_node import SequenceCheck
+    from pkg_mcap.recording import SequenceCheck
 
     one, two = SequenceCheck(), SequenceCheck()
     for number in (1, 2, 5, 6, 9):
