@@ -44,16 +44,10 @@ from .graph_provenance import NODES, GraphProvenance
 from .msgdefs import DefinitionError, has_header
 
 SKIPPED = {"/rosout", "/parameter_events"}
-# Messages a topic's reader holds between two drains: twice a publisher's history, so that
-# what a publisher re-sends after a stall fits (the lab's Fast DDS profile raises the reader
-# resource limit to match; Fast DDS's own default caps every reader at 5,000).
-RECORDER_DEPTH = 20000
-# A drain must come before a topic's reader is full: the composed bare graph reaches 15,000
-# messages a second on one topic, 20,000 in 1.3 s. A reader that overflows drops the oldest
-# without a lost event; the sequence check (SequenceCheck) still finds them.
-DRAIN_PERIOD_MAX = 0.1  # [s]
-STALL = 1.0  # [s] between two drains: the recorder did not run (a starved SCHED_BATCH
-# recorder missed 0.5 s in a lockstep run whose controller had just resumed)
+# The readers' limits (docs/decisions.md, "The recorder's limits"):
+RECORDER_DEPTH = 20000  # messages a topic's reader holds: twice a publisher's history
+DRAIN_PERIOD_MAX = 0.1  # [s] a drain before a reader is full at the fastest topic's rate
+STALL = 1.0  # [s] between two drains: the recorder did not run
 
 
 def parameters() -> dict:
