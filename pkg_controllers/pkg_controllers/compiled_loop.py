@@ -12,6 +12,7 @@ Plug-in laws, and the built-in laws without a kernel here, run the Python loop.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from pkg_common.jit import compiled
@@ -27,6 +28,21 @@ INTERNALS = {SLOTINE_LI: ("p_hat_1", "p_hat_2", "p_hat_3", "S_1", "S_2", "S_3"),
                        "deformed_3", "out_of_region"),
              RFPT: ("h_norm", "sigma", "deformed_1", "deformed_2", "deformed_3", "out_of_region")}
 NO_FAILURE, SATURATED, LEFT_BOUNDS = 0, 1, 2  # how the loop ended
+
+
+class LoopRules(NamedTuple):
+    """The plant's and the law runner's numbers for the loop (RunSettings, LawRunner)."""
+
+    dt: float  # [s] the plant's step
+    dt_ns: int  # [ns] the same, as the stamps count it
+    effort_limit: float  # the plant's saturation of the drive
+    saturation_limit: float  # [s] at that limit before the run fails
+    max_position: float  # the state's bounds [rad | m]
+    max_velocity: float  # [rad/s | m/s]
+    delay_steps: int  # transport delay of the command [steps]
+    runner_effort_limit: float  # the law runner's saturation of a command
+    observe_applied: bool  # the law hears the drive the plant applied
+    nominal_dt: float  # [s] the runner's dt at a (re)start
 
 
 def law_kernel(law):
@@ -73,9 +89,10 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
         rows, internals = np.empty((8, steps, 3)), np.empty((len(INTERNALS[kind]), steps))
     else:
         rows, internals = buffers.get(kind, steps)
-    fixed = (float(s.dt), int(s.dt_ns), float(s.effort_limit), float(s.saturation_limit),
-             float(s.max_position), float(s.max_velocity), int(s.delay_steps),
-             float(effort_limit), bool(observe_applied), float(nominal_dt))
+    fixed = LoopRules(float(s.dt), int(s.dt_ns), float(s.effort_limit),
+                      float(s.saturation_limit), float(s.max_position), float(s.max_velocity),
+                      int(s.delay_steps), float(effort_limit), bool(observe_applied),
+                      float(nominal_dt))
     state = (tuple(map(float, initial.q)), tuple(map(float, initial.qd)),
              tuple(map(float, initial.bristle_state)))
     if kind == SLOTINE_LI:
@@ -102,8 +119,8 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
 def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_limit, rows):
     """PlantRun.advance for step n: (next state, the drive applied, how it ended, at_limit);
     records z_n and F_n in ``rows``."""
-    dt, limit, saturation_limit = fixed[0], fixed[2], fixed[3]
-    max_position, max_velocity, delay = fixed[4], fixed[5], fixed[6]
+    dt, limit, saturation_limit = fixed.dt, fixed.effort_limit, fixed.saturation_limit
+    max_position, max_velocity, delay = fixed.max_position, fixed.max_velocity, fixed.delay_steps
     q, qd, z = state
     drive = command
     if delay > 0:  # step n acts on the answer to state n - k
@@ -123,9 +140,9 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
             return state, drive, 1, at_limit
     else:
         at_limit = 0
-    (k1, k2, k3) = plant_args[3], plant_args[4], plant_args[5]
-    nq, nqd, nz, forces, _ = euler_step(q, qd, z, drive, dist, dt, plant_args[0], plant_args[1],
-                                        plant_args[2], k1, k2, k3, plant_args[6])
+    p = plant_args  # a StepperArgs
+    nq, nqd, nz, forces, _ = euler_step(q, qd, z, drive, dist, dt, p.products, p.paper,
+                                        p.friction_on, p.axle1, p.axle2, p.axle3, p.substeps)
     for k in range(3):
         rows[4, n, k] = forces[k]
     if not (abs(nq[0]) <= max_position and abs(nq[1]) <= max_position
@@ -171,9 +188,9 @@ def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixe
 @compiled
 def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params,
                      plant_args, fixed, state, disturbance, rows, internals):
-    dt_ns, effort_limit = fixed[1], fixed[7]
+    dt_ns, effort_limit = fixed.dt_ns, fixed.runner_effort_limit
     steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed[6], 1), 3))
+    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
     at_limit = 0
     p_hat = p_hat0
     restart = True
@@ -182,7 +199,7 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule,
         t_ns = n * dt_ns
         t = t_ns / 1e9
         if restart:  # SlotineLi.reset: p̂ back to the model's; dt the runner's nominal_dt
-            p_hat, dt = p_hat0, fixed[9]
+            p_hat, dt = p_hat0, fixed.nominal_dt
             restart = False
         else:
             dt = (t_ns - last_t_ns) / 1e9
@@ -205,10 +222,11 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule,
 @compiled
 def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
                   disturbance, rows, internals):
-    dt_ns, effort_limit, observe_applied = fixed[1], fixed[7], fixed[8]
+    dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
+    effort_limit = fixed.runner_effort_limit
     gain, offset = gains[11], gains[12]
     steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed[6], 1), 3))
+    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
     at_limit = 0
     restart = True
     zero = (0.0, 0.0, 0.0)
@@ -222,7 +240,7 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         q, qd, _ = state
         if restart:  # FptSvd.reset
             step_index, integral, has_prev, has_x, has_buffer = 0, zero, False, False, False
-            dt = fixed[9]  # the runner's nominal_dt
+            dt = fixed.nominal_dt  # the runner's nominal_dt
             restart = False
         else:
             dt = (t_ns - last_t_ns) / 1e9
@@ -251,10 +269,11 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
 
 @compiled
 def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
-    dt_ns, effort_limit, observe_applied = fixed[1], fixed[7], fixed[8]
+    dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
+    effort_limit = fixed.runner_effort_limit
     gain, offset = gains[8], gains[9]
     steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed[6], 1), 3))
+    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
     at_limit = 0
     restart = True
     zero = (0.0, 0.0, 0.0)
@@ -267,7 +286,7 @@ def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, i
         q, qd, _ = state
         if restart:  # Rfpt.reset
             integral, has_prev, has_x = zero, False, False
-            dt = fixed[9]  # the runner's nominal_dt
+            dt = fixed.nominal_dt  # the runner's nominal_dt
             restart = False
         else:
             dt = (t_ns - last_t_ns) / 1e9

@@ -24,17 +24,17 @@ from .params import LuGreParams
 
 @compiled(inline=True)
 def force_of(axle, velocity: float, bristle_state: float, bristle_velocity: float) -> float:
-    """F of eq (12); ``axle`` = LuGreParams.values (sigma0, sigma1, viscous, coulomb,
-    stiction, stribeck_velocity, gaussian level)."""
-    return axle[0] * bristle_state + axle[1] * bristle_velocity + axle[2] * velocity
+    """F of eq (12); ``axle``: a LuGreValues (LuGreParams.values)."""
+    return axle.sigma0 * bristle_state + axle.sigma1 * bristle_velocity + axle.viscous * velocity
 
 
 @compiled(inline=True)
 def lugre(velocity: float, bristle_state: float, axle) -> tuple:
     """(F, dz/dt) of eq (12) for one axle."""
-    sigma0, coulomb, stiction, stribeck_velocity = axle[0], axle[3], axle[4], axle[5]
+    sigma0, coulomb, stiction = axle.sigma0, axle.coulomb, axle.stiction
+    stribeck_velocity = axle.stribeck_velocity
     speed = abs(velocity)
-    if axle[6] > 0.0:  # 'canudas': Canudas de Wit et al.'s Gaussian Stribeck curve
+    if axle.gaussian > 0.0:  # 'canudas': Canudas de Wit et al.'s Gaussian Stribeck curve
         ratio = velocity / stribeck_velocity
         level = coulomb + stiction * math.exp(-ratio * ratio)
     else:  # 'paper': eq (12) as printed

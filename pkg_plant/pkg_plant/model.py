@@ -24,19 +24,19 @@ from pkg_common.jit import compiled
 from .params import MODELS, PlantParams
 
 
-# ---- the compiled kernels (pkg_common.jit): floats and tuples only, ``k`` = p.products ----
+# ---- the compiled kernels (pkg_common.jit): floats and tuples, ``k`` a PlantProducts -------
 @compiled
 def inertia_entries(q1: float, q2: float, k) -> tuple:
     """The non-zero entries (H11, H22, H13, H23, H33) of H(q), eq (10)."""
-    return k[0], k[1], k[2] * math.sin(q1), k[3] * math.sin(q2), k[4]
+    return k.h11, k.h22, k.neg_m1_l1 * math.sin(q1), k.neg_m2_l2 * math.sin(q2), k.total_mass
 
 
 @compiled
 def coriolis_entries(q, qd, k, paper: bool) -> tuple:
     """The non-zero entries (C11, C13, C22, C23, C31, C32) of C(q, q̇); ``paper``: eq (10)
     as printed, else the Lagrangian's."""
-    a1 = k[2] * math.cos(q[0])  # ∂H13/∂q1
-    a2 = k[3] * math.cos(q[1])  # ∂H23/∂q2
+    a1 = k.neg_m1_l1 * math.cos(q[0])  # ∂H13/∂q1
+    a2 = k.neg_m2_l2 * math.cos(q[1])  # ∂H23/∂q2
     if paper:  # eq (10) rows 1-2, split as in eq (14)
         return 0.5 * a1 * qd[2], 0.5 * a1 * qd[0], 0.5 * a2 * qd[2], 0.5 * a2 * qd[1], \
             a1 * qd[0], a2 * qd[1]
@@ -47,8 +47,8 @@ def coriolis_entries(q, qd, k, paper: bool) -> tuple:
 def bias_kernel(q, qd, k, paper: bool) -> tuple:
     """h(q, q̇) = C(q, q̇) q̇ + g(q), with g of eq (10): V = -Σ m_i g L_i sin q_i."""
     c11, c13, c22, c23, c31, c32 = coriolis_entries(q, qd, k, paper)
-    return (c11 * qd[0] + c13 * qd[2] + k[5] * math.cos(q[0]),
-            c22 * qd[1] + c23 * qd[2] + k[6] * math.cos(q[1]),
+    return (c11 * qd[0] + c13 * qd[2] + k.neg_m1_g_l1 * math.cos(q[0]),
+            c22 * qd[1] + c23 * qd[2] + k.neg_m2_g_l2 * math.cos(q[1]),
             c31 * qd[0] + c32 * qd[1] + 0.0)
 
 

@@ -64,6 +64,18 @@ class PlantParams:
         return self
 
 
+class LuGreValues(NamedTuple):
+    """One axle's LuGre parameters as the compiled friction kernel takes them (floats)."""
+
+    sigma0: float  # σ0 [N/m | N·m/rad]
+    sigma1: float  # σ1 [N·s/m | N·m·s/rad]
+    viscous: float  # F_v [N·s/m | N·m·s/rad]
+    coulomb: float  # F_C [N | N·m]
+    stiction: float  # F_S [N | N·m]
+    stribeck_velocity: float  # v_s [m/s | rad/s]
+    gaussian: float  # 1.0: the 'canudas' level e^(-(v/v_s)²); 0.0: the paper's e^(-|v|/v_s)
+
+
 @dataclass(frozen=True)
 class LuGreParams:
     """LuGre friction of one axle, eq (12). Units: N, m for the cart; N·m, rad for the arms."""
@@ -77,12 +89,11 @@ class LuGreParams:
     level: str = "paper"  # g(v): 'paper' F_C + F_S e^(-|v|/v_s), 'canudas' e^(-(v/v_s)²)
 
     @property
-    def values(self) -> tuple:
-        """The fields in order, as floats, ``level`` as 1.0 for 'canudas': what the compiled
-        friction kernel takes."""
-        return (float(self.sigma0), float(self.sigma1), float(self.viscous),
-                float(self.coulomb), float(self.stiction), float(self.stribeck_velocity),
-                1.0 if self.level == "canudas" else 0.0)
+    def values(self) -> LuGreValues:
+        """What the compiled friction kernel takes."""
+        return LuGreValues(float(self.sigma0), float(self.sigma1), float(self.viscous),
+                           float(self.coulomb), float(self.stiction),
+                           float(self.stribeck_velocity), 1.0 if self.level == "canudas" else 0.0)
 
     def validate(self, prefix: str = "") -> LuGreParams:
         for name in ("sigma0", "stribeck_velocity"):

@@ -22,7 +22,7 @@ from pkg_common.validation import require_vector
 from . import model
 from .friction import lugre
 from .model import forward_dynamics_kernel
-from .params import PlantConfig
+from .params import LuGreValues, PlantConfig, PlantProducts
 
 ZERO3 = (0.0, 0.0, 0.0)
 
@@ -93,27 +93,39 @@ def euler_substep(q, qd, z, drive, disturbance, dt: float, k, paper: bool, frict
             (z[0] + dt * r1, z[1] + dt * r2, z[2] + dt * r3), (f1, f2, f3), qdd)
 
 
+class StepperArgs(NamedTuple):
+    """:func:`euler_step`'s arguments after dt, from a PlantConfig."""
+
+    products: PlantProducts  # eq (10)'s parameter products
+    paper: bool  # eq (10) as printed (else the Lagrangian's)
+    friction_on: bool
+    axle1: LuGreValues  # pendulum_1's LuGre (12)
+    axle2: LuGreValues  # pendulum_2's
+    axle3: LuGreValues  # the cart's
+    substeps: int  # explicit Euler steps a step
+
+
 class PlantStepper:
     """Advances a :class:`PlantState` by one explicit Euler step (:func:`euler_step`)."""
 
     def __init__(self, config: PlantConfig):
         self.config = config.validate()
         axles = tuple(a.values for a in self.config.friction)
-        # (products, paper, friction on, axle 1, 2, 3, substeps): euler_step's arguments
-        # after dt
-        self.kernel_args = (self.config.params.products, model.is_paper(self.config.model),
-                            bool(self.config.friction_enabled), *axles,
-                            int(self.config.substeps))
+        self.kernel_args = StepperArgs(self.config.params.products,
+                                       model.is_paper(self.config.model),
+                                       bool(self.config.friction_enabled), *axles,
+                                       int(self.config.substeps))
         # compiled (or loaded from the cache) now, not at the first step of a realtime loop
         euler_step(ZERO3, ZERO3, ZERO3, ZERO3, ZERO3, 0.0, *self.kernel_args)
         clip_kernel(0.0, 0.0, 0.0, 1.0)
 
     def friction_at(self, state: PlantState):
         """(F_n, ż_n) per axle at the state; zeros when friction is disabled."""
-        if not self.kernel_args[2]:
+        args = self.kernel_args
+        if not args.friction_on:
             return ZERO3, ZERO3
         pairs = [lugre(v, z, axle) for v, z, axle in zip(state.qd, state.bristle_state,
-                                                         self.kernel_args[3:6])]
+                                                         (args.axle1, args.axle2, args.axle3))]
         return tuple(f for f, _ in pairs), tuple(r for _, r in pairs)
 
     def step(self, state: PlantState, drive, disturbance, dt: float) -> StepResult:
