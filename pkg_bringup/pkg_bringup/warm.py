@@ -48,7 +48,7 @@ def main() -> int:
         return 0
     start = time.perf_counter()
     try:
-        path = aot.build(jit._KERNELS)
+        path = aot.build(jit.kernels())
     except Exception as err:  # noqa: BLE001 - no C compiler, no Python headers: the JIT serves
         print(f"ahead of time: not built ({type(err).__name__}: {err}); the nodes will load "
               "numba's cached kernels instead (0.65 s more at start-up)", file=sys.stderr)

@@ -72,6 +72,11 @@ def compiled(function=None, *, inline: bool = False):
     return kernel
 
 
+def kernels() -> list:
+    """Every kernel defined so far (the ahead-of-time build's input)."""
+    return list(_KERNELS)
+
+
 def mode() -> str:
     """How kernels run in this process so far: "python" (numba disabled), "ahead of time"
     (the extension module, numba not imported), "jit" (numba's dispatchers), or "unused"."""

@@ -46,17 +46,16 @@ class LoopRules(NamedTuple):
 
 
 def law_kernel(law):
-    """(kind, its arguments) for a built-in law this module runs, or None."""
+    """(kind, its arguments) for a built-in law this module runs, or None. A subclass that
+    changes how the law steps (``update``, ``adapted``, ``reset``) runs the Python loop."""
     kind = type(law)
     if isinstance(law, SlotineLi) and kind.update is SlotineLi.update and \
             kind.adapted is SlotineLi.adapted and kind.reset is SlotineLi.reset:
-        cfg = law.config  # Slotine-Li and its robust variants: their rule is data
-        return SLOTINE_LI, (cfg.trajectory.kernel_args, law._kernel_gains, law._geometry,
-                            law._gain_inv, bool(cfg.adapt), law.initial_p_hat(), law._rule)
-    if type(law) in (FptSvd, FptSvdLaw):
-        return FPT_SVD, (law.config.trajectory.kernel_args, law._gains, *law.svd.kernel_args)
-    if type(law) is Rfpt:
-        return RFPT, (law.trajectory.kernel_args, law._gains)
+        return SLOTINE_LI, law.loop_args()  # Slotine-Li and its robust variants
+    if kind in (FptSvd, FptSvdLaw):
+        return FPT_SVD, law.loop_args()
+    if kind is Rfpt:
+        return RFPT, law.loop_args()
     return None
 
 
@@ -96,7 +95,7 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
     state = (tuple(map(float, initial.q)), tuple(map(float, initial.qd)),
              tuple(map(float, initial.bristle_state)))
     if kind == SLOTINE_LI:
-        trajectory, gains, geometry, gain_inv, adapt, p_hat0, (rule, params) = law_args
+        trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params = law_args
         count, ended, info, last = _slotine_li_loop(
             trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params, plant_args, fixed,
             state, np.ascontiguousarray(disturbance, dtype=float), rows, internals)

@@ -134,6 +134,11 @@ class FptSvd:
         input_for(ZERO3, gains)  # a held drive's x (observe_applied): realtime runs, switches
         self.reset(0.0, None, None)
 
+    def loop_args(self) -> tuple:
+        """The compiled loop's arguments for this law (pkg_controllers.compiled_loop):
+        (trajectory, gains, the SVD grid's nodes, width and table)."""
+        return (self.config.trajectory.kernel_args, self._gains, *self.svd.kernel_args)
+
     def reset(self, t: float, q, qd) -> None:
         self.step_index = 0
         self.integral = (0.0, 0.0, 0.0)

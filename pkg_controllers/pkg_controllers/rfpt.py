@@ -137,6 +137,10 @@ class Rfpt:
                    ZERO3, True, ZERO3)
         input_for(ZERO3, self.gains)  # a held drive's x (observe_applied): realtime, switches
 
+    def loop_args(self) -> tuple:
+        """The compiled loop's arguments for this law: (trajectory, gains)."""
+        return self.trajectory.kernel_args, self._gains
+
     def reset(self, t: float, q, qd) -> None:
         self.integral = (0.0, 0.0, 0.0)
         self.prev_qd = None

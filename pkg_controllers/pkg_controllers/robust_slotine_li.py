@@ -31,18 +31,8 @@ from pkg_plant.params import PlantParams
 
 from pkg_plant import model
 
-from .slotine_li import (
-    DEADZONE,
-    EMOD,
-    PROJECTION,
-    SIGMA,
-    SlotineLi,
-    SlotineLiConfig,
-    SlotineLiGains,
-)
+from .slotine_li import AdaptationRule, RuleParams, SlotineLi, SlotineLiConfig, SlotineLiGains
 from .trajectory import NominalTrajectory
-
-ZERO3, ZERO6 = (0.0,) * 3, (0.0,) * 6
 
 
 @dataclass(frozen=True)
@@ -109,7 +99,8 @@ class SigmaModification(_Robust):
     NAME = "slotine_li_sigma"
 
     def rule(self):
-        return SIGMA, (float(self.config.gains.sigma), 0.0, *self.p_model, *ZERO6)
+        return AdaptationRule.SIGMA, RuleParams(leak=float(self.config.gains.sigma),
+                                                p_hat0=self.p_model)
 
 
 class EModification(_Robust):
@@ -117,7 +108,7 @@ class EModification(_Robust):
     NAME = "slotine_li_emod"
 
     def rule(self):
-        return EMOD, (float(self.config.gains.sigma_e), 0.0, *ZERO3, *ZERO6)
+        return AdaptationRule.EMOD, RuleParams(leak=float(self.config.gains.sigma_e))
 
 
 class DeadZone(_Robust):
@@ -126,7 +117,7 @@ class DeadZone(_Robust):
 
     def rule(self):
         gains = self.config.gains
-        return DEADZONE, (float(gains.e0), float(gains.ramp), *ZERO3, *ZERO6)
+        return AdaptationRule.DEADZONE, RuleParams(leak=float(gains.e0), ramp=float(gains.ramp))
 
 
 class Projection(_Robust):
@@ -135,5 +126,5 @@ class Projection(_Robust):
 
     def rule(self):
         gains = self.config.gains
-        return PROJECTION, (0.0, 0.0, *ZERO3, *(float(v) for v in gains.p_min),
-                            *(float(v) for v in gains.p_max))
+        return AdaptationRule.PROJECTION, RuleParams(
+            p_min=tuple(float(v) for v in gains.p_min), p_max=tuple(float(v) for v in gains.p_max))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import NamedTuple
 
 from pkg_common.jit import compiled
 from pkg_common.validation import require_choice, require_positive, require_vector
@@ -64,7 +66,8 @@ class SlotineLi:
         self._geometry = (float(e.L1), float(e.L2), float(e.g), model.is_paper(config.variant))
         self._rule = self.rule()
         zero = (0.0, 0.0, 0.0)  # compiled (or loaded from the cache) now, not at a first state
-        adaptation_step(self._rule[0], zero, zero, zero, 0.0, self._gain_inv, self._rule[1])
+        adaptation_step(int(self._rule[0]), zero, zero, zero, 0.0, self._gain_inv,
+                        self._rule[1])
         slotine_li_terms(0.0, config.trajectory.kernel_args, zero, zero, self._kernel_gains, zero,
                          self._geometry)
         self.reset(0.0, None, None)
@@ -96,15 +99,23 @@ class SlotineLi:
             self.p_hat = self.adapted(p_hat, ys, s, dt)
         return LawOutput(effort, qn, qdn, vd, internals)
 
-    def rule(self):
-        """(the adaptation rule, its parameters) for :func:`adaptation_step`: the robust
+    def rule(self) -> tuple[AdaptationRule, RuleParams]:
+        """The adaptation rule and its parameters for :func:`adaptation_step`: the robust
         variants (pkg_controllers.robust_slotine_li) choose theirs."""
-        return GRADIENT, (0.0,) * 11
+        return AdaptationRule.GRADIENT, RuleParams()
 
     def adapted(self, p_hat, ys, s, dt: float):
         """p̂_{n+1} by the law's rule (:func:`adaptation_step`)."""
-        return adaptation_step(self._rule[0], p_hat, ys, s, float(dt), self._gain_inv,
+        return adaptation_step(int(self._rule[0]), p_hat, ys, s, float(dt), self._gain_inv,
                                self._rule[1])
+
+    def loop_args(self) -> tuple:
+        """The compiled loop's arguments for this law (pkg_controllers.compiled_loop):
+        (trajectory, (Λ, K_D), geometry, G⁻¹, adapt, p̂ at a start, rule, its params)."""
+        rule, params = self._rule
+        return (self.config.trajectory.kernel_args, self._kernel_gains, self._geometry,
+                self._gain_inv, bool(self.config.adapt), self.initial_p_hat(), int(rule),
+                params)
 
 
 @compiled(inline=True)
@@ -128,26 +139,43 @@ def slotine_li_terms(t: float, trajectory, q, qd, gains, p_hat, geometry):
     return effort, qn, qdn, vd, s, ys
 
 
-GRADIENT, SIGMA, EMOD, DEADZONE, PROJECTION = 0, 1, 2, 3, 4  # the adaptation rules
+class AdaptationRule(IntEnum):
+    """How p̂ is updated (pkg_controllers.robust_slotine_li's doc has their equations)."""
+
+    GRADIENT = 0  # dp̂/dt = -G⁻¹ Yᵀ S, the paper's
+    SIGMA = 1  # σ-modification
+    EMOD = 2  # e-modification
+    DEADZONE = 3
+    PROJECTION = 4  # the masses kept in a box
+
+
+class RuleParams(NamedTuple):
+    """The numbers of an :class:`AdaptationRule` (zero where the rule has none)."""
+
+    leak: float = 0.0  # σ (SIGMA), σ_e (EMOD) or e0 (DEADZONE)
+    ramp: float = 0.0  # DEADZONE: the width of the ramp above e0
+    p_hat0: tuple[float, float, float] = (0.0, 0.0, 0.0)  # SIGMA: the estimate leaked to
+    p_min: tuple[float, float, float] = (0.0, 0.0, 0.0)  # PROJECTION: m1, m2, M [kg]
+    p_max: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @compiled(inline=True)
 def adaptation_step(rule: int, p_hat, ys, s, dt: float, gain_inv, params):
-    """p̂_{n+1} by the rule (pkg_controllers.robust_slotine_li's doc has their equations).
-    ``params``: (σ | σ_e | e0, ramp, p̂₀ (3), p_min (3), p_max (3))."""
+    """p̂_{n+1} by the :class:`AdaptationRule` ``rule`` (passed as its int) with its
+    :class:`RuleParams` ``params``."""
     g = gain_inv
-    if rule == SIGMA:
-        sigma = params[0]
-        return ((p_hat[0] - dt * g[0] * (ys[0] - sigma * params[2])) / (1 + dt * g[0] * sigma),
-                (p_hat[1] - dt * g[1] * (ys[1] - sigma * params[3])) / (1 + dt * g[1] * sigma),
-                (p_hat[2] - dt * g[2] * (ys[2] - sigma * params[4])) / (1 + dt * g[2] * sigma))
-    if rule == EMOD:
-        leak = params[0] * math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    if rule == AdaptationRule.SIGMA:
+        sigma, p0 = params.leak, params.p_hat0
+        return ((p_hat[0] - dt * g[0] * (ys[0] - sigma * p0[0])) / (1 + dt * g[0] * sigma),
+                (p_hat[1] - dt * g[1] * (ys[1] - sigma * p0[1])) / (1 + dt * g[1] * sigma),
+                (p_hat[2] - dt * g[2] * (ys[2] - sigma * p0[2])) / (1 + dt * g[2] * sigma))
+    if rule == AdaptationRule.EMOD:
+        leak = params.leak * math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
         return ((p_hat[0] - dt * g[0] * ys[0]) / (1 + dt * g[0] * leak),
                 (p_hat[1] - dt * g[1] * ys[1]) / (1 + dt * g[1] * leak),
                 (p_hat[2] - dt * g[2] * ys[2]) / (1 + dt * g[2] * leak))
-    if rule == DEADZONE:
-        e0, ramp = params[0], params[1]
+    if rule == AdaptationRule.DEADZONE:
+        e0, ramp = params.leak, params.ramp
         norm = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
         weight = min(1.0, (norm - e0) / ramp) if norm > e0 else 0.0
         if weight == 0.0:
@@ -155,12 +183,13 @@ def adaptation_step(rule: int, p_hat, ys, s, dt: float, gain_inv, params):
         return (p_hat[0] - dt * weight * g[0] * ys[0], p_hat[1] - dt * weight * g[1] * ys[1],
                 p_hat[2] - dt * weight * g[2] * ys[2])
     p1, p2, p3 = gradient_step(p_hat, ys, gain_inv, dt)
-    if rule != PROJECTION:
+    if rule != AdaptationRule.PROJECTION:
         return p1, p2, p3
     cart = p3 - p1 - p2  # the masses m1, m2, M kept in [p_min, p_max]
-    m1 = min(params[8], max(params[5], p1))
-    m2 = min(params[9], max(params[6], p2))
-    mc = min(params[10], max(params[7], cart))
+    low, high = params.p_min, params.p_max
+    m1 = min(high[0], max(low[0], p1))
+    m2 = min(high[1], max(low[1], p2))
+    mc = min(high[2], max(low[2], cart))
     if m1 == p1 and m2 == p2 and mc == cart:
         return p1, p2, p3  # inside the box: the plain step, bit for bit
     return m1, m2, mc + m1 + m2
