@@ -11,14 +11,14 @@ Plug-in laws, and the built-in laws without a kernel here, run the Python loop.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from pkg_common.jit import compiled
-from pkg_plant.stepper import clip_kernel, euler_step
+from pkg_plant.stepper import clip_kernel, euler_step, limit_steps, within_bounds
 
 from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
+from .law_runner import runner_command
 from .rfpt import Rfpt, rfpt_terms
 from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
 
@@ -127,27 +127,20 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
         drive = (in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2])
         in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2] = command
     drive, _ = clip_kernel(drive[0], drive[1], drive[2], limit)
-    a, b, c = drive
     for k in range(3):
         rows[2, n, k] = drive[k]
         rows[5, n, k] = z[k]
-    if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
-        at_limit += 1
-        if at_limit * dt > saturation_limit:
-            for k in range(3):
-                rows[4, n, k] = 0.0
-            return state, drive, 1, at_limit
-    else:
-        at_limit = 0
+    at_limit = limit_steps(drive, limit, at_limit)
+    if at_limit and at_limit * dt > saturation_limit:
+        for k in range(3):
+            rows[4, n, k] = 0.0
+        return state, drive, 1, at_limit
     p = plant_args  # a StepperArgs
     nq, nqd, nz, forces, _ = euler_step(q, qd, z, drive, dist, dt, p.products, p.paper,
                                         p.friction_on, p.axle1, p.axle2, p.axle3, p.substeps)
     for k in range(3):
         rows[4, n, k] = forces[k]
-    if not (abs(nq[0]) <= max_position and abs(nq[1]) <= max_position
-            and abs(nq[2]) <= max_position and abs(nqd[0]) <= max_velocity
-            and abs(nqd[1]) <= max_velocity and abs(nqd[2]) <= max_velocity
-            and math.isfinite(nz[0]) and math.isfinite(nz[1]) and math.isfinite(nz[2])):
+    if not within_bounds(nq, nqd, nz, max_position, max_velocity):
         return (nq, nqd, nz), drive, 2, at_limit
     return (nq, nqd, nz), drive, 0, at_limit
 
@@ -164,19 +157,11 @@ def _record(n, state, dist, qn, qdn, rows):
 
 
 @compiled(inline=True)
-def _runner_effort(effort, limit):
-    """LawRunner: a finite command saturated, else zeros and a restart at the next state."""
-    if math.isfinite(effort[0]) and math.isfinite(effort[1]) and math.isfinite(effort[2]):
-        return clip_kernel(effort[0], effort[1], effort[2], limit)[0], False
-    return (0.0, 0.0, 0.0), True
-
-
-@compiled(inline=True)
 def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
           at_limit, rows):
     """The rest of step n once the law has answered: the runner's checks, the record, the
     plant's advance. (next state, drive applied, how it ended, at_limit, restart the law)."""
-    command, restart = _runner_effort(effort, effort_limit)
+    command, restart = runner_command(effort, effort_limit)
     dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
     _record(n, state, dist, qn, qdn, rows)
     state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,

@@ -17,7 +17,6 @@ effort, and a drive at ``effort_limit`` for longer than ``saturation_limit`` fai
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from typing import NamedTuple
 
@@ -25,7 +24,7 @@ import numpy as np
 from pkg_common.names import DISTURBANCE, JOINT_COMMANDS, JOINT_NAMES
 
 from .run_settings import RunSettings
-from .stepper import ZERO3, PlantState, PlantStepper, saturate
+from .stepper import ZERO3, PlantState, PlantStepper, limit_steps, saturate, within_bounds
 from .watchdog import InputWatch
 
 
@@ -174,24 +173,15 @@ class PlantRun:
             drive = self._in_flight.popleft()
         self.drive, clipped = saturate(drive, s.effort_limit)
         self.counts["saturated"] += clipped
-        limit = s.effort_limit
-        a, b, c = self.drive
-        if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
-            self._at_limit_steps += 1
-            if self._at_limit_steps * s.dt > s.saturation_limit:
-                return Advance(self.t_ns, self.state.bristle_state, ZERO3, True,
-                               saturation_failure(s, self.drive, self._at_limit_steps,
-                                                  self.step))
-        else:
-            self._at_limit_steps = 0
+        self._at_limit_steps = limit_steps(self.drive, s.effort_limit, self._at_limit_steps)
+        if self._at_limit_steps and self._at_limit_steps * s.dt > s.saturation_limit:
+            return Advance(self.t_ns, self.state.bristle_state, ZERO3, True,
+                           saturation_failure(s, self.drive, self._at_limit_steps, self.step))
         stamp, bristle = self.t_ns, self.state.bristle_state
         result = self.stepper.step(self.state, self.drive, disturbance, s.dt)
         nxt = result.state
-        (q1, q2, q3), (v1, v2, v3), (z1, z2, z3) = nxt.q, nxt.qd, nxt.bristle_state
-        qmax, vmax = s.max_position, s.max_velocity  # finite: these also refuse NaN and Inf
-        if not (abs(q1) <= qmax and abs(q2) <= qmax and abs(q3) <= qmax and abs(v1) <= vmax
-                and abs(v2) <= vmax and abs(v3) <= vmax and math.isfinite(z1)
-                and math.isfinite(z2) and math.isfinite(z3)):
+        if not within_bounds(nxt.q, nxt.qd, nxt.bristle_state, s.max_position,
+                             s.max_velocity):
             return Advance(stamp, bristle, result.friction, True,
                            bounds_failure(s, nxt, self.step))
         self.state = nxt

@@ -13,6 +13,7 @@ No rclpy here.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -150,3 +151,23 @@ def clip_kernel(a: float, b: float, c: float, limit: float):
         return (a, b, c), False  # the usual case, without building a second tuple
     return (min(limit, max(-limit, a)), min(limit, max(-limit, b)),
             min(limit, max(-limit, c))), True
+
+
+@compiled(inline=True)
+def limit_steps(drive, limit: float, at_limit: int) -> int:
+    """The steps in a row with the drive of some axle at ±limit, this one included: the
+    count that ``saturation_limit`` bounds (0 when no axle is at the limit)."""
+    a, b, c = drive
+    if a >= limit or a <= -limit or b >= limit or b <= -limit or c >= limit or c <= -limit:
+        return at_limit + 1
+    return 0
+
+
+@compiled(inline=True)
+def within_bounds(q, qd, z, max_position: float, max_velocity: float) -> bool:
+    """The state inside the run's bounds; false for NaN and Inf too (every comparison with
+    NaN is false)."""
+    return (abs(q[0]) <= max_position and abs(q[1]) <= max_position
+            and abs(q[2]) <= max_position and abs(qd[0]) <= max_velocity
+            and abs(qd[1]) <= max_velocity and abs(qd[2]) <= max_velocity
+            and math.isfinite(z[0]) and math.isfinite(z[1]) and math.isfinite(z[2]))
