@@ -15,10 +15,10 @@ from typing import NamedTuple
 
 import numpy as np
 from pkg_common.jit import compiled
-from pkg_plant.stepper import clip_kernel, euler_step, limit_steps, within_bounds
+from pkg_plant.stepper import clip_kernel, euler_step, limit_steps_kernel, within_bounds_kernel
 
 from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
-from .law_runner import runner_command
+from .law_runner import runner_command_kernel
 from .rfpt import Rfpt, rfpt_terms
 from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
 
@@ -130,7 +130,7 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
     for k in range(3):
         rows[2, n, k] = drive[k]
         rows[5, n, k] = z[k]
-    at_limit = limit_steps(drive, limit, at_limit)
+    at_limit = limit_steps_kernel(drive, limit, at_limit)
     if at_limit and at_limit * dt > saturation_limit:
         for k in range(3):
             rows[4, n, k] = 0.0
@@ -140,7 +140,7 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
                                         p.friction_on, p.axle1, p.axle2, p.axle3, p.substeps)
     for k in range(3):
         rows[4, n, k] = forces[k]
-    if not within_bounds(nq, nqd, nz, max_position, max_velocity):
+    if not within_bounds_kernel(nq, nqd, nz, max_position, max_velocity):
         return (nq, nqd, nz), drive, 2, at_limit
     return (nq, nqd, nz), drive, 0, at_limit
 
@@ -161,7 +161,7 @@ def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixe
           at_limit, rows):
     """The rest of step n once the law has answered: the runner's checks, the record, the
     plant's advance. (next state, drive applied, how it ended, at_limit, restart the law)."""
-    command, restart = runner_command(effort, effort_limit)
+    command, restart = runner_command_kernel(effort, effort_limit)
     dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
     _record(n, state, dist, qn, qdn, rows)
     state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,

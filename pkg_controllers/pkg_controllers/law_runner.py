@@ -21,14 +21,19 @@ from .law import LawOutput
 ZERO3 = (0.0, 0.0, 0.0)
 
 
-@compiled(inline=True)
 def runner_command(effort, limit: float):
     """(the command sent, restart the law): a finite command saturated to ±limit; a non-finite
     one becomes zeros, and the law restarts at the next state. Checked before clipping,
     which would turn NaN into -limit."""
     if math.isfinite(effort[0]) and math.isfinite(effort[1]) and math.isfinite(effort[2]):
-        return clip_kernel(effort[0], effort[1], effort[2], limit)[0], False
+        return clip_kernel(float(effort[0]), float(effort[1]), float(effort[2]),
+                           float(limit))[0], False
     return (0.0, 0.0, 0.0), True
+
+
+# The same rule compiled, for the compiled loop; LawRunner calls it in Python (it only
+# compares and calls clip_kernel, so both forms answer alike).
+runner_command_kernel = compiled(inline=True)(runner_command)
 
 
 class Answer(NamedTuple):  # a NamedTuple: built every step, cheaper than a frozen dataclass
@@ -57,7 +62,7 @@ class LawRunner:
         self._observe = self._observer(law)
         self._pending = None  # (law, effort_limit, nominal_dt, observe, blend): the next state
         self._blend = None  # (old law, its observer, start [ns], length [ns]) while blending
-        runner_command(ZERO3, 1.0)  # compiled (or loaded from the cache) now
+        clip_kernel(0.0, 0.0, 0.0, 1.0)  # compiled (or loaded from the cache) now
         self._last_qd = None
         self._needs_reset = True
         self.last: Answer | None = None
@@ -107,8 +112,7 @@ class LawRunner:
                 stamp_ns > last.stamp_ns else dt
             out = self._blended(out, stamp_ns, t, gap, q, qd, applied)
         self._last_qd = qd
-        effort, restart = runner_command(tuple(float(v) for v in out.effort),
-                                         float(self.effort_limit))
+        effort, restart = runner_command(out.effort, self.effort_limit)
         if restart:
             notes += (("error", f"law {self.law.name} gave a non-finite command at "
                                 f"t={t} s; sending zeros and restarting it"),)

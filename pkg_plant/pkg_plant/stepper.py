@@ -153,7 +153,6 @@ def clip_kernel(a: float, b: float, c: float, limit: float):
             min(limit, max(-limit, c))), True
 
 
-@compiled(inline=True)
 def limit_steps(drive, limit: float, at_limit: int) -> int:
     """The steps in a row with the drive of some axle at ±limit, this one included: the
     count that ``saturation_limit`` bounds (0 when no axle is at the limit)."""
@@ -163,7 +162,6 @@ def limit_steps(drive, limit: float, at_limit: int) -> int:
     return 0
 
 
-@compiled(inline=True)
 def within_bounds(q, qd, z, max_position: float, max_velocity: float) -> bool:
     """The state inside the run's bounds; false for NaN and Inf too (every comparison with
     NaN is false)."""
@@ -171,3 +169,10 @@ def within_bounds(q, qd, z, max_position: float, max_velocity: float) -> bool:
             and abs(q[2]) <= max_position and abs(qd[0]) <= max_velocity
             and abs(qd[1]) <= max_velocity and abs(qd[2]) <= max_velocity
             and math.isfinite(z[0]) and math.isfinite(z[1]) and math.isfinite(z[2]))
+
+
+# The same two rules compiled, for the compiled loop. PlantRun calls the functions above in
+# Python: they only compare, so both forms answer alike, and a call through numba's
+# dispatcher costs a step-by-step loop 8 % (docs/decisions.md, "Inlined kernels").
+limit_steps_kernel = compiled(inline=True)(limit_steps)
+within_bounds_kernel = compiled(inline=True)(within_bounds)
