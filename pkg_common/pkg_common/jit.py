@@ -10,8 +10,8 @@ give the same floats.
 numba itself is imported only when a kernel is first called. Importing it costs a process
 0.5 s, and most of the graph never computes: the disturbance node, the recorder, the live
 view and the orchestrator only import modules that define kernels. At that first call every
-kernel defined so far becomes a numba dispatcher, and the module globals that name one are
-rebound to it: a kernel that calls another is compiled against the callee's dispatcher.
+kernel defined so far becomes a numba dispatcher, and numba is told to type a Kernel as its
+dispatcher: a kernel that calls another is compiled against the callee's dispatcher.
 
 Before that, a kernel is looked up in the ahead-of-time build of the same source
 (:mod:`pkg_common.aot`, made by ``python -m pkg_bringup.warm``): where it is current and one
@@ -24,7 +24,6 @@ kernel goes through numba's dispatchers.
 from __future__ import annotations
 
 import os
-import sys
 
 ENABLED = os.environ.get("NUMBA_DISABLE_JIT", "0") in ("", "0")  # what numba itself reads
 _KERNELS: list[Kernel] = []
@@ -41,6 +40,17 @@ class Kernel:
         self.inline = inline
         self.__name__, self.__qualname__ = function.__name__, function.__qualname__
         self.__module__, self.__doc__ = function.__module__, function.__doc__
+
+    @property
+    def targetoptions(self) -> dict:
+        """The dispatcher's options: numba's inliner reads them off a called global (numba
+        typing reads the dispatcher itself through ``typeof_impl``, registered below)."""
+        return self._compiled().targetoptions
+
+    def _compiled(self):
+        if self.dispatcher is None:
+            self.dispatcher = _njit(self.py_func, self.inline)
+        return self.dispatcher
 
     def __call__(self, *args):
         if self.dispatcher is None:
@@ -113,15 +123,16 @@ def _njit(function, inline: bool = False):
 
 
 def _materialize() -> None:
+    """numba imported: every kernel so far gets its dispatcher, and numba learns to type a
+    Kernel as its dispatcher (``typeof_impl``), so that a compiled kernel calling another
+    through a module global compiles against the callee's dispatcher."""
     global _READY
+    from numba.extending import typeof_impl
+
+    @typeof_impl.register(Kernel)
+    def _typeof_kernel(kernel, context):
+        return typeof_impl(kernel._compiled(), context)
+
     for kernel in _KERNELS:
-        if kernel.dispatcher is None:
-            kernel.dispatcher = _njit(kernel.py_func, kernel.inline)
+        kernel._compiled()
     _READY = True
-    for name, module in list(sys.modules.items()):
-        if not name.startswith("pkg_") or module is None:
-            continue
-        namespace = vars(module)
-        for key, value in list(namespace.items()):
-            if isinstance(value, Kernel) and value.dispatcher is not None:
-                namespace[key] = value.dispatcher
