@@ -10,7 +10,7 @@ and current, and to numba's dispatcher otherwise.
 
 An export takes its arguments on trust: numba.pycc's wrapper reads a list as a tuple and an
 int array as a float one without an error, or crashes the process (measured: a list for a
-3-tuple segfaults). So each export has a guard, generated from its signature: tuples by
+3-tuple segfaults). So each export has a guard, built from its signature: tuples by
 length, arrays by dtype, rank and contiguity, and, where a kernel has more than one
 signature, scalars by type. A call that no guard admits goes to numba's JIT.
 
@@ -83,37 +83,46 @@ def _spec(numba_type):
     raise TypeError(f"no guard for {numba_type}")
 
 
-def _condition(spec, name: str, strict: bool) -> str:
+def _check(spec, strict: bool):
+    """A test of one argument against its spec, or None where any value passes."""
+    import numpy as np
+
     if spec == "f":
-        return f"isinstance({name}, _float)" if strict else ""
+        return (lambda v: isinstance(v, (float, np.floating))) if strict else None
     if spec == "i":
-        return f"(isinstance({name}, _int) and not isinstance({name}, _bool))" if strict else ""
+        return (lambda v: isinstance(v, (int, np.integer)) and
+                not isinstance(v, (bool, np.bool_))) if strict else None
     if spec == "b":
-        return f"isinstance({name}, _bool)" if strict else ""
+        return (lambda v: isinstance(v, (bool, np.bool_))) if strict else None
     if spec[0] == "a":
-        return (f"(type({name}) is _ndarray and {name}.dtype == _{spec[1]} and "
-                f"{name}.ndim == {spec[2]} and {name}.flags.c_contiguous)")
-    parts = [f"isinstance({name}, tuple)", f"len({name}) == {len(spec[1])}"]
-    for i, item in enumerate(spec[1]):
-        inner = _condition(item, f"{name}[{i}]", strict)
-        if inner:
-            parts.append(inner)
-    return "(" + " and ".join(parts) + ")"
+        dtype, ndim = np.dtype(spec[1]), spec[2]
+        return lambda v: (type(v) is np.ndarray and v.dtype == dtype and v.ndim == ndim
+                          and v.flags.c_contiguous)
+    length = len(spec[1])
+    inner = _checks(spec[1], strict)
+    if not inner:
+        return lambda v: isinstance(v, tuple) and len(v) == length
+    return lambda v: isinstance(v, tuple) and len(v) == length and _all(inner, v)
+
+
+def _checks(specs: list, strict: bool) -> tuple:
+    """(position, test) for each item of ``specs`` that has a test."""
+    return tuple((k, c) for k, c in enumerate(_check(spec, strict) for spec in specs) if c)
+
+
+def _all(checks: tuple, values) -> bool:
+    for k, check in checks:
+        if not check(values[k]):
+            return False
+    return True
 
 
 def guard(specs: list, strict: bool):
     """A function of the export's arguments: true where the export reads them as numba
-    would type them."""
-    import numpy as np
-
-    names = [f"a{i}" for i in range(len(specs))]
-    tests = [c for c in (_condition(s, n, strict) for s, n in zip(specs, names)) if c]
-    source = f"def fits({', '.join(names)}):\n    return {' and '.join(tests) or 'True'}\n"
-    namespace = {"_ndarray": np.ndarray, "_float": (float, np.floating),
-                 "_int": (int, np.integer), "_bool": (bool, np.bool_),
-                 "_float64": np.dtype(np.float64), "_int64": np.dtype(np.int64)}
-    exec(compile(source, "<aot guard>", "exec"), namespace)
-    return namespace["fits"]
+    would type them (tuples by length, arrays by dtype, rank and contiguity, and with
+    ``strict`` scalars by type)."""
+    checks, count = _checks(specs, strict), len(specs)
+    return lambda *args: len(args) == count and _all(checks, args)
 
 
 # ---- build and load ----------------------------------------------------------------------
