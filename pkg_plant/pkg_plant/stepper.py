@@ -173,6 +173,6 @@ def within_bounds(q, qd, z, max_position: float, max_velocity: float) -> bool:
 
 # The same two rules compiled, for the compiled loop. PlantRun calls the functions above in
 # Python: they only compare, so both forms answer alike, and a call through numba's
-# dispatcher costs a step-by-step loop 8 % (docs/decisions.md, "The compiled core's machinery, plainly").
+# dispatcher costs a step-by-step loop 8 % (docs/decisions.md, the compiled core's machinery).
 limit_steps_kernel = compiled(inline=True)(limit_steps)
 within_bounds_kernel = compiled(inline=True)(within_bounds)
