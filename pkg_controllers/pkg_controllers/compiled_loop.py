@@ -208,7 +208,7 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
                   disturbance, rows, internals):
     dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
     effort_limit = fixed.runner_effort_limit
-    gain, offset = gains[11], gains[12]
+    gain, offset = gains.model_gain, gains.model_offset
     steps = disturbance.shape[0]
     in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
     at_limit = 0
@@ -255,7 +255,7 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
 def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
     dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
     effort_limit = fixed.runner_effort_limit
-    gain, offset = gains[8], gains[9]
+    gain, offset = gains.model_gain, gains.model_offset
     steps = disturbance.shape[0]
     in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
     at_limit = 0

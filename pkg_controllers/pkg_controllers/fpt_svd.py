@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 from pkg_common.jit import compiled
 from pkg_common.validation import (
@@ -113,6 +114,25 @@ class FptSvdConfig:
         return self
 
 
+class StepGains(NamedTuple):
+    """:func:`fpt_svd_step`'s numbers, from FptSvdGains."""
+
+    K: float  # maximal step length [rad/s² | m/s²]
+    P: float  # (16)'s gains from Λ: 3Λ² [1/s²]
+    D: float  # 3Λ [1/s]
+    half_i: float  # Λ³ / 2 [1/s³]
+    epsilon1: float  # λ_n's limit for small steps
+    epsilon2: float  # λ_n's limit for large steps
+    shape: float  # λ_n's shape factor [s²/rad]
+    alpha_max: float  # α's bound (0: the literal α)
+    beta: float  # the α buffer's forgetting factor
+    refresh_first: bool  # the buffer's order (docs/decisions.md)
+    x_limit: float  # |x| beyond which the iteration restarts
+    model_gain: float  # the affine model Q = gain·x + offset
+    model_offset: float
+    effort_limit: float  # the command's clip [N | N·m]
+
+
 class FptSvd:
     name = "fpt_svd"
 
@@ -122,12 +142,13 @@ class FptSvd:
         self.svd = SvdGrid(config.estimate, gains.model_gain, config.grid, gains.rbf_width)
         rate = gains.Lambda
         self.P, self.I, self.D = 3 * rate**2, rate**3, 3 * rate  # (16): (Λ + d/dt)³
-        self._gains = (float(gains.K), float(self.P), float(self.D), float(0.5 * self.I),
-                       float(gains.epsilon1), float(gains.epsilon2), float(gains.shape),
-                       float(gains.alpha_max), float(gains.beta),
-                       gains.buffer_order == "refresh_first", float(gains.x_limit),
-                       float(gains.model_gain), float(gains.model_offset),
-                       float(gains.effort_limit))
+        self._gains = StepGains(float(gains.K), float(self.P), float(self.D),
+                                float(0.5 * self.I), float(gains.epsilon1),
+                                float(gains.epsilon2), float(gains.shape),
+                                float(gains.alpha_max), float(gains.beta),
+                                gains.buffer_order == "refresh_first", float(gains.x_limit),
+                                float(gains.model_gain), float(gains.model_offset),
+                                float(gains.effort_limit))
         # compiled (or loaded from the cache) now, not at a first state
         fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
                      *self.svd.kernel_args, 0, ZERO3, True, ZERO3, ZERO3, True, 0.0)
@@ -184,7 +205,7 @@ class FptSvd:
 @compiled
 def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index, integral,
                  has_prev, prev_qd, x_prev, has_buffer, buffer):
-    """One step of the module doc's iteration. ``gains``: :attr:`FptSvd._gains`. Returns
+    """One step of the module doc's iteration. ``gains``: a :class:`StepGains`. Returns
     (Q, q^N, q̇^N, q̈^d*, x, ∫e, buffer, α, α_n, λ_n, K_n, ξ, out of region)."""
     (K, P, D, half_i, eps1, eps2, shape, alpha_max, beta, refresh_first, x_limit, gain,
      offset, limit) = gains

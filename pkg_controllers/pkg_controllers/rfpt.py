@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from pkg_common.jit import compiled
@@ -86,7 +87,7 @@ def rfpt_iteration(x, h, K: float, B: float, A: float, h_min: float):
 @compiled
 def rfpt_terms(t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x_prev):
     """One step of :class:`Rfpt`: (Q, q^N, q̇^N, x^d, x, ∫e, ‖h‖, σ, out of region).
-    ``gains``: :attr:`Rfpt._gains`."""
+    ``gains``: a :class:`RfptStepGains`."""
     P, D, half_i, K, B, A, h_min, x_limit, gain, offset, limit = gains
     qn, qdn, qddn = sample_kernel(t, trajectory[0], trajectory[1], trajectory[2], trajectory[3])
     e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]
@@ -117,6 +118,22 @@ def rfpt_terms(t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has
     return effort, qn, qdn, desired, x, integral, h_norm, sigma, out
 
 
+class RfptStepGains(NamedTuple):
+    """:func:`rfpt_terms`'s numbers, from RfptGains."""
+
+    P: float  # (16)'s gains from Λ: 3Λ² [1/s²]
+    D: float  # 3Λ [1/s]
+    half_i: float  # Λ³ / 2 [1/s³]
+    K: float  # the fixed point's scaling [rad/s² | m/s²]
+    B: float  # ±1, the sign of the correction
+    A: float  # σ's argument scale [s²/rad]
+    h_min: float  # ‖h‖ below which x is held [rad/s²]
+    x_limit: float  # |x| beyond which it restarts
+    model_gain: float  # the affine model Q = gain·x + offset
+    model_offset: float
+    effort_limit: float  # the command's clip [N | N·m]
+
+
 class Rfpt:
     name = "rfpt"
     Config = RfptGains
@@ -128,9 +145,9 @@ class Rfpt:
         rate = config.Lambda
         self.P, self.I, self.D = 3 * rate**2, rate**3, 3 * rate  # (16)
         g = config
-        self._gains = tuple(float(v) for v in (
+        self._gains = RfptStepGains(*(float(v) for v in (
             self.P, self.D, 0.5 * self.I, g.K, g.B, g.A, g.h_min, g.x_limit, g.model_gain,
-            g.model_offset, effort_limit))
+            g.model_offset, effort_limit)))
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
         rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains, ZERO3, True,
