@@ -169,24 +169,31 @@ def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixe
     return state, applied, ended, at_limit, restart
 
 
+@compiled(inline=True)
+def _runner_dt(restart: bool, t_ns: int, last_t_ns: int, nominal_dt: float) -> float:
+    """LawRunner's dt: nominal_dt at a (re)start, else the difference of the stamps."""
+    return nominal_dt if restart else (t_ns - last_t_ns) / 1e9
+
+
+@compiled(inline=True)
+def _observed(x, has_x: bool, applied, last_effort, fixed, gain: float, offset: float):
+    """FptSvd / Rfpt.observe_applied: x from the drive the plant applied, where it differs
+    from the law's last command."""
+    if fixed.observe_applied and has_x and applied != last_effort:
+        return input_kernel(applied, gain, offset)
+    return x
+
+
 @compiled
 def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params,
                      plant_args, fixed, state, disturbance, rows, internals):
-    dt_ns, effort_limit = fixed.dt_ns, fixed.runner_effort_limit
-    steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
-    at_limit = 0
+    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
     p_hat = p_hat0
-    restart = True
-    last_t_ns = 0
-    for n in range(steps):
-        t_ns = n * dt_ns
-        t = t_ns / 1e9
-        if restart:  # SlotineLi.reset: p̂ back to the model's; dt the runner's nominal_dt
-            p_hat, dt = p_hat0, fixed.nominal_dt
-            restart = False
-        else:
-            dt = (t_ns - last_t_ns) / 1e9
+    for n in range(disturbance.shape[0]):
+        t_ns = n * fixed.dt_ns
+        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
+        if restart:  # SlotineLi.reset: p̂ back to the model's
+            p_hat, restart = p_hat0, False
         q, qd, _ = state
         effort, qn, qdn, _, s, ys = slotine_li_terms(t, trajectory, q, qd, gains, p_hat,
                                                      geometry)
@@ -194,100 +201,75 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule,
         internals[3, n], internals[4, n], internals[5, n] = s
         if adapt:
             p_hat = adaptation_step(rule, p_hat, ys, s, dt, gain_inv, params)
-        state, _, ended, at_limit, restart = _step(n, effort, effort_limit, disturbance, state,
-                                                   qn, qdn, plant_args, fixed, in_flight,
-                                                   at_limit, rows)
+        state, _, ended, at_limit, restart = _step(n, effort, fixed.runner_effort_limit,
+                                                   disturbance, state, qn, qdn, plant_args,
+                                                   fixed, in_flight, at_limit, rows)
         last_t_ns = t_ns
         if ended:
             return n + 1, ended, at_limit, state
-    return steps, 0, at_limit, state
+    return disturbance.shape[0], 0, at_limit, state
 
 
 @compiled
 def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
                   disturbance, rows, internals):
-    dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
-    effort_limit = fixed.runner_effort_limit
-    gain, offset = gains.model_gain, gains.model_offset
-    steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
-    at_limit = 0
-    restart = True
+    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
     zero = (0.0, 0.0, 0.0)
     step_index, integral, has_prev, prev_qd, has_x, x = 0, zero, False, zero, False, zero
-    has_buffer, buffer, last_effort = False, 0.0, zero
-    applied = zero
-    last_t_ns = 0
-    for n in range(steps):
-        t_ns = n * dt_ns
-        t = t_ns / 1e9
-        q, qd, _ = state
+    has_buffer, buffer, last_effort, applied = False, 0.0, zero, zero
+    for n in range(disturbance.shape[0]):
+        t_ns = n * fixed.dt_ns
+        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # FptSvd.reset
             step_index, integral, has_prev, has_x, has_buffer = 0, zero, False, False, False
-            dt = fixed.nominal_dt  # the runner's nominal_dt
             restart = False
-        else:
-            dt = (t_ns - last_t_ns) / 1e9
-            if observe_applied and has_x and applied != last_effort:  # FptSvd.observe_applied
-                x = input_kernel(applied, gain, offset)
+        x = _observed(x, has_x, applied, last_effort, fixed, gains.model_gain,
+                      gains.model_offset)
+        q, qd, _ = state
         (effort, qn, qdn, _, x, integral, new_buffer, alpha, alpha_raw, lambda_n, k_n, xi,
          out) = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index,
                              integral, has_prev, prev_qd, x, has_buffer, buffer)
         if has_prev:
             buffer, has_buffer = new_buffer, True
-        has_x, has_prev, prev_qd = True, True, qd
+        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
         step_index += 1
-        last_effort = effort
         internals[0, n], internals[1, n], internals[2, n] = alpha, alpha_raw, lambda_n
         internals[3, n], internals[4, n] = k_n, xi
         internals[5, n], internals[6, n], internals[7, n] = x
         internals[8, n] = 1.0 if out else 0.0
         state, applied, ended, at_limit, restart = _step(
-            n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
-            at_limit, rows)
+            n, effort, fixed.runner_effort_limit, disturbance, state, qn, qdn, plant_args,
+            fixed, in_flight, at_limit, rows)
         last_t_ns = t_ns
         if ended:
             return n + 1, ended, at_limit, state
-    return steps, 0, at_limit, state
+    return disturbance.shape[0], 0, at_limit, state
 
 
 @compiled
 def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
-    dt_ns, observe_applied = fixed.dt_ns, fixed.observe_applied
-    effort_limit = fixed.runner_effort_limit
-    gain, offset = gains.model_gain, gains.model_offset
-    steps = disturbance.shape[0]
-    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))
-    at_limit = 0
-    restart = True
+    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
     zero = (0.0, 0.0, 0.0)
     integral, has_prev, prev_qd, has_x, x, last_effort = zero, False, zero, False, zero, zero
     applied = zero
-    last_t_ns = 0
-    for n in range(steps):
-        t_ns = n * dt_ns
-        t = t_ns / 1e9
-        q, qd, _ = state
+    for n in range(disturbance.shape[0]):
+        t_ns = n * fixed.dt_ns
+        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # Rfpt.reset
-            integral, has_prev, has_x = zero, False, False
-            dt = fixed.nominal_dt  # the runner's nominal_dt
-            restart = False
-        else:
-            dt = (t_ns - last_t_ns) / 1e9
-            if observe_applied and has_x and applied != last_effort:  # Rfpt.observe_applied
-                x = input_kernel(applied, gain, offset)
+            integral, has_prev, has_x, restart = zero, False, False, False
+        x = _observed(x, has_x, applied, last_effort, fixed, gains.model_gain,
+                      gains.model_offset)
+        q, qd, _ = state
         effort, qn, qdn, _, x, integral, h_norm, sigma, out = rfpt_terms(
             t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x)
-        has_x, has_prev, prev_qd = True, True, qd
-        last_effort = effort
+        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
         internals[0, n], internals[1, n] = h_norm, sigma
         internals[2, n], internals[3, n], internals[4, n] = x
         internals[5, n] = 1.0 if out else 0.0
         state, applied, ended, at_limit, restart = _step(
-            n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
-            at_limit, rows)
+            n, effort, fixed.runner_effort_limit, disturbance, state, qn, qdn, plant_args,
+            fixed, in_flight, at_limit, rows)
         last_t_ns = t_ns
         if ended:
             return n + 1, ended, at_limit, state
-    return steps, 0, at_limit, state
-
+    return disturbance.shape[0], 0, at_limit, state
