@@ -15,7 +15,13 @@ from typing import NamedTuple
 
 import numpy as np
 from pkg_common.jit import compiled
-from pkg_plant.stepper import clip_kernel, euler_step, limit_steps_kernel, within_bounds_kernel
+from pkg_plant.stepper import (
+    clip_kernel,
+    euler_step,
+    limit_steps_kernel,
+    through_delay_kernel,
+    within_bounds_kernel,
+)
 
 from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
 from .law_runner import runner_command_kernel
@@ -123,9 +129,7 @@ def _plant_advance(n, command, dist, state, plant_args, fixed, in_flight, at_lim
     q, qd, z = state
     drive = command
     if delay > 0:  # step n acts on the answer to state n - k
-        slot = n % delay
-        drive = (in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2])
-        in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2] = command
+        drive = through_delay_kernel(in_flight, n, command)
     drive, _ = clip_kernel(drive[0], drive[1], drive[2], limit)
     for k in range(3):
         rows[2, n, k] = drive[k]

@@ -44,11 +44,20 @@ def law_alone(k: int) -> np.ndarray:
     return np.array(q)
 
 
-def loop(delay: float, observe_applied: bool = True):
+def loop(delay: float, observe_applied: bool = True, compiled: bool = True):
     settings = RunSettings(duration=STEPS * DT, dt=DT, command_delay=delay)
     return run_closed_loop(PlantStepper(PlantConfig(friction_enabled=True)), law(),
                            PlantState.make((0.6, -0.4, 0.0)), STEPS * DT, settings=settings,
-                           observe_applied=observe_applied)
+                           observe_applied=observe_applied, compiled=compiled)
+
+
+@pytest.mark.parametrize("k", [1, 7])
+def test_the_nodes_plant_delays_the_command_as_the_hand_built_loop(k):
+    """PlantRun's delay (the step-by-step loop, as the plant node steps) against the loop
+    built here by hand."""
+    result = loop(k * DT, compiled=False)
+    assert np.array_equal(result.q, by_hand(k))
+    assert np.all(result.effort[:k] == 0.0)
 
 
 @pytest.mark.parametrize("k", [0, 1, 7])

@@ -24,7 +24,15 @@ import numpy as np
 from pkg_common.names import DISTURBANCE, JOINT_COMMANDS, JOINT_NAMES
 
 from .run_settings import RunSettings
-from .stepper import ZERO3, PlantState, PlantStepper, limit_steps, saturate, within_bounds
+from .stepper import (
+    ZERO3,
+    PlantState,
+    PlantStepper,
+    limit_steps,
+    saturate,
+    through_delay,
+    within_bounds,
+)
 from .watchdog import InputWatch
 
 
@@ -51,7 +59,7 @@ class PlantRun:
         self.counts = dict(refused=0, stale=0, resends=0, saturated=0, late=0)
         self._at_limit_steps = 0  # consecutive steps with a drive at effort_limit
         # command_delay: the commands in flight, oldest first (the first k steps act on zero)
-        self._in_flight = deque([ZERO3] * settings.delay_steps)
+        self._in_flight = np.zeros((settings.delay_steps, 3))
         timeout = settings.input_timeout
         self.watches = {topic: InputWatch(topic, timeout, settings.outage_limit)
                         for topic in (JOINT_COMMANDS, DISTURBANCE)
@@ -169,8 +177,7 @@ class PlantRun:
         """Integrate state n -> n+1 under the (saturated) drive, eq (2) via the stepper."""
         s = self.settings
         if s.delay_steps:  # transport delay: step n acts on the answer to state n - k
-            self._in_flight.append(drive)
-            drive = self._in_flight.popleft()
+            drive = through_delay(self._in_flight, self.step, drive)
         self.drive, clipped = saturate(drive, s.effort_limit)
         self.counts["saturated"] += clipped
         self._at_limit_steps = limit_steps(self.drive, s.effort_limit, self._at_limit_steps)

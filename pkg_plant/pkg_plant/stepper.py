@@ -171,8 +171,18 @@ def within_bounds(q, qd, z, max_position: float, max_velocity: float) -> bool:
             and math.isfinite(z[0]) and math.isfinite(z[1]) and math.isfinite(z[2]))
 
 
-# The same two rules compiled, for the compiled loop. PlantRun calls the functions above in
+def through_delay(in_flight, n: int, command):
+    """The transport delay of k = len(in_flight) steps: step n acts on the command of step
+    n - k (zeros for the first k), and ``command`` takes its place in the (k, 3) array."""
+    slot = n % len(in_flight)
+    drive = (in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2])
+    in_flight[slot, 0], in_flight[slot, 1], in_flight[slot, 2] = command
+    return drive
+
+
+# The same rules compiled, for the compiled loop. PlantRun calls the functions above in
 # Python: they only compare, so both forms answer alike, and a call through numba's
 # dispatcher costs a step-by-step loop 8 % (docs/decisions.md, the compiled core's machinery).
 limit_steps_kernel = compiled(inline=True)(limit_steps)
 within_bounds_kernel = compiled(inline=True)(within_bounds)
+through_delay_kernel = compiled(inline=True)(through_delay)
