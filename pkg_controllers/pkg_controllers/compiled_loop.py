@@ -161,11 +161,12 @@ def _record(n, state, dist, qn, qdn, rows):
 
 
 @compiled(inline=True)
-def _step(n, effort, effort_limit, disturbance, state, qn, qdn, plant_args, fixed, in_flight,
-          at_limit, rows):
+def _step(n, effort, state, qn, qdn, run, at_limit):
     """The rest of step n once the law has answered: the runner's checks, the record, the
-    plant's advance. (next state, drive applied, how it ended, at_limit, restart the law)."""
-    command, restart = runner_command_kernel(effort, effort_limit)
+    plant's advance. ``run``: (plant_args, fixed, in_flight, rows, disturbance). Returns
+    (next state, drive applied, how it ended, at_limit, restart the law)."""
+    plant_args, fixed, in_flight, rows, disturbance = run
+    command, restart = runner_command_kernel(effort, fixed.runner_effort_limit)
     dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
     _record(n, state, dist, qn, qdn, rows)
     state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,
@@ -188,12 +189,20 @@ def _observed(x, has_x: bool, applied, last_effort, fixed, gain: float, offset: 
     return x
 
 
+@compiled(inline=True)
+def _record_x(internals, n, first: int, x, out: bool) -> None:
+    """FPT/SVD and RFPT: the deformed x and whether the step left the region of convergence,
+    in ``internals``' rows first .. first + 3."""
+    internals[first, n], internals[first + 1, n], internals[first + 2, n] = x
+    internals[first + 3, n] = 1.0 if out else 0.0
+
+
 @compiled
 def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params,
                      plant_args, fixed, state, disturbance, rows, internals):
-    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
-    p_hat = p_hat0
-    for n in range(disturbance.shape[0]):
+    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
+    n, ended, at_limit, restart, last_t_ns, p_hat = 0, 0, 0, True, 0, p_hat0
+    while n < disturbance.shape[0] and ended == 0:
         t_ns = n * fixed.dt_ns
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # SlotineLi.reset: p̂ back to the model's
@@ -205,23 +214,20 @@ def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule,
         internals[3, n], internals[4, n], internals[5, n] = s
         if adapt:
             p_hat = adaptation_step(rule, p_hat, ys, s, dt, gain_inv, params)
-        state, _, ended, at_limit, restart = _step(n, effort, fixed.runner_effort_limit,
-                                                   disturbance, state, qn, qdn, plant_args,
-                                                   fixed, in_flight, at_limit, rows)
-        last_t_ns = t_ns
-        if ended:
-            return n + 1, ended, at_limit, state
-    return disturbance.shape[0], 0, at_limit, state
+        state, _, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run, at_limit)
+        last_t_ns, n = t_ns, n + 1
+    return n, ended, at_limit, state
 
 
 @compiled
 def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
                   disturbance, rows, internals):
-    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
+    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
+    n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
     zero = (0.0, 0.0, 0.0)
     step_index, integral, has_prev, prev_qd, has_x, x = 0, zero, False, zero, False, zero
     has_buffer, buffer, last_effort, applied = False, 0.0, zero, zero
-    for n in range(disturbance.shape[0]):
+    while n < disturbance.shape[0] and ended == 0:
         t_ns = n * fixed.dt_ns
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # FptSvd.reset
@@ -239,24 +245,21 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         step_index += 1
         internals[0, n], internals[1, n], internals[2, n] = alpha, alpha_raw, lambda_n
         internals[3, n], internals[4, n] = k_n, xi
-        internals[5, n], internals[6, n], internals[7, n] = x
-        internals[8, n] = 1.0 if out else 0.0
-        state, applied, ended, at_limit, restart = _step(
-            n, effort, fixed.runner_effort_limit, disturbance, state, qn, qdn, plant_args,
-            fixed, in_flight, at_limit, rows)
-        last_t_ns = t_ns
-        if ended:
-            return n + 1, ended, at_limit, state
-    return disturbance.shape[0], 0, at_limit, state
+        _record_x(internals, n, 5, x, out)
+        state, applied, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run,
+                                                         at_limit)
+        last_t_ns, n = t_ns, n + 1
+    return n, ended, at_limit, state
 
 
 @compiled
 def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
-    in_flight, at_limit, restart, last_t_ns = np.zeros((max(fixed.delay_steps, 1), 3)), 0, True, 0
+    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
+    n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
     zero = (0.0, 0.0, 0.0)
     integral, has_prev, prev_qd, has_x, x, last_effort = zero, False, zero, False, zero, zero
     applied = zero
-    for n in range(disturbance.shape[0]):
+    while n < disturbance.shape[0] and ended == 0:
         t_ns = n * fixed.dt_ns
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # Rfpt.reset
@@ -266,14 +269,10 @@ def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, i
         q, qd, _ = state
         effort, qn, qdn, _, x, integral, h_norm, sigma, out = rfpt_terms(
             t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x)
-        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
         internals[0, n], internals[1, n] = h_norm, sigma
-        internals[2, n], internals[3, n], internals[4, n] = x
-        internals[5, n] = 1.0 if out else 0.0
-        state, applied, ended, at_limit, restart = _step(
-            n, effort, fixed.runner_effort_limit, disturbance, state, qn, qdn, plant_args,
-            fixed, in_flight, at_limit, rows)
-        last_t_ns = t_ns
-        if ended:
-            return n + 1, ended, at_limit, state
-    return disturbance.shape[0], 0, at_limit, state
+        _record_x(internals, n, 2, x, out)
+        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
+        state, applied, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run,
+                                                         at_limit)
+        last_t_ns, n = t_ns, n + 1
+    return n, ended, at_limit, state
