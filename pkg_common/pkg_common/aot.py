@@ -68,6 +68,8 @@ def _spec(numba_type):
     """An argument's type as JSON: "f", "i", "b"; ["t", [...]]; ["a", dtype, ndim]."""
     from numba.core import types
 
+    if isinstance(numba_type, types.Literal):
+        raise TypeError(f"a constant, {numba_type}")
     if isinstance(numba_type, types.BaseTuple):
         return ["t", [_spec(t) for t in numba_type.types]]
     if isinstance(numba_type, types.Array):
@@ -127,6 +129,23 @@ def guard(specs: list, strict: bool):
 
 # ---- build and load ----------------------------------------------------------------------
 
+def _exportable(dispatcher) -> list:
+    """The dispatcher's full signatures that a Python caller can reach, each once. A compiled
+    caller that passes a constant (``0``, ``False``) gets an overload typed ``Literal[int](0)``,
+    a specialisation for that value that no Python call needs; beside the general overload it
+    made the kernel's guard check every scalar (fpt_svd_step: 23 µs a call against 2.6)."""
+    from numba.core import types
+
+    seen = []
+    for signature in dispatcher.signatures:
+        if any(isinstance(t, types.Literal) for t in signature):
+            continue
+        full = dispatcher.overloads[signature].signature
+        if full not in seen:
+            seen.append(full)
+    return seen
+
+
 def build(kernels, log=print) -> Path:
     """The extension module of every kernel's signatures so far (their dispatchers must have
     run: ``warm`` runs every law's loop and its step-by-step Python loop first)."""
@@ -143,8 +162,7 @@ def build(kernels, log=print) -> Path:
         if kernel.__module__ in JIT_ONLY or kernel.dispatcher is None:
             continue
         entries = []
-        for i, signature in enumerate(kernel.dispatcher.signatures):
-            full = kernel.dispatcher.overloads[signature].signature
+        for i, full in enumerate(_exportable(kernel.dispatcher)):
             try:
                 specs = [_spec(t) for t in full.args]
             except TypeError as err:

@@ -2,6 +2,7 @@
 arguments it would misread, a changed source leaves the module unused, and a node's process
 runs on it without numba."""
 
+import json
 import subprocess
 import sys
 
@@ -33,6 +34,34 @@ def child(code: str) -> str:
 def test_the_module_is_built_and_current():
     assert aot.load(), (f"no current ahead-of-time module in {aot.DIRECTORY}: "
                         "python -m pkg_bringup.warm builds it")
+
+
+def test_every_export_of_a_kernel_is_told_apart_by_its_guard():
+    """Exports a guard cannot tell apart are one signature twice: the later is never called,
+    and the kernel's guard turns strict for nothing. A cold build once exported fpt_svd_step
+    and rfpt_terms twice each (a compiled caller's constant typed Literal[int](0)), and every
+    FPT/SVD step paid 44 scalar checks, 23 µs against 2.6."""
+    manifest = json.loads(aot.MANIFEST.read_text())
+    for name, entries in manifest["exports"].items():
+        specs = [json.dumps(spec) for _, spec in entries]
+        assert len(set(specs)) == len(specs), f"{name}: exports with the same guard: {specs}"
+
+
+def test_a_compiled_callers_constants_are_not_exported():
+    from numba.core import types
+
+    general = (types.float64, types.int64)
+    constant = (types.float64, types.IntegerLiteral(0))
+
+    class Overload:
+        def __init__(self, args):
+            self.signature = types.none(*args)
+
+    class Dispatcher:
+        signatures = [general, constant, general]
+        overloads = {general: Overload(general), constant: Overload(constant)}
+
+    assert aot._exportable(Dispatcher()) == [types.none(*general)]
 
 
 def test_a_process_steps_the_plant_without_importing_numba():
