@@ -5,7 +5,8 @@ stays the definition: :class:`LawRunner`'s rules (restart at the first state and
 non-finite command, dt from the stamps, the applied drive heard first, saturation) and
 :class:`PlantRun`'s (transport delay, saturation, ``saturation_limit``, the state's bounds),
 calling the very kernels the nodes call (:func:`euler_step`, :func:`slotine_li_terms`,
-:func:`gradient_step`, :func:`fpt_svd_step`). A test holds the two loops equal bit for bit.
+:func:`gradient_step`, :func:`fpt_svd_step`, :func:`rfpt_terms`) and the FPT family's state
+rules (:mod:`pkg_controllers.iteration`). A test holds the two loops equal bit for bit.
 Plug-in laws, and the built-in laws without a kernel here, run the Python loop.
 """
 
@@ -23,7 +24,8 @@ from pkg_plant.stepper import (
     within_bounds_kernel,
 )
 
-from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step, input_kernel
+from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step
+from .iteration import iteration_start, observed
 from .law_runner import runner_command_kernel
 from .rfpt import Rfpt, rfpt_terms
 from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
@@ -181,15 +183,6 @@ def _runner_dt(restart: bool, t_ns: int, last_t_ns: int, nominal_dt: float) -> f
 
 
 @compiled(inline=True)
-def _observed(x, has_x: bool, applied, last_effort, fixed, gain: float, offset: float):
-    """FptSvd / Rfpt.observe_applied: x from the drive the plant applied, where it differs
-    from the law's last command."""
-    if fixed.observe_applied and has_x and applied != last_effort:
-        return input_kernel(applied, gain, offset)
-    return x
-
-
-@compiled(inline=True)
 def _record_x(internals, n, first: int, x, out: bool) -> None:
     """FPT/SVD and RFPT: the deformed x and whether the step left the region of convergence,
     in ``internals``' rows first .. first + 3."""
@@ -224,29 +217,20 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
                   disturbance, rows, internals):
     run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
     n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
-    zero = (0.0, 0.0, 0.0)
-    step_index, integral, has_prev, prev_qd, has_x, x = 0, zero, False, zero, False, zero
-    has_buffer, buffer, last_effort, applied = False, 0.0, zero, zero
+    law, applied = iteration_start(), (0.0, 0.0, 0.0)
     while n < disturbance.shape[0] and ended == 0:
         t_ns = n * fixed.dt_ns
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # FptSvd.reset
-            step_index, integral, has_prev, has_x, has_buffer = 0, zero, False, False, False
-            restart = False
-        x = _observed(x, has_x, applied, last_effort, fixed, gains.model_gain,
-                      gains.model_offset)
+            law, restart = iteration_start(), False
+        if fixed.observe_applied:
+            law = observed(law, applied, gains.model_gain, gains.model_offset)
         q, qd, _ = state
-        (effort, qn, qdn, _, x, integral, new_buffer, alpha, alpha_raw, lambda_n, k_n, xi,
-         out) = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index,
-                             integral, has_prev, prev_qd, x, has_buffer, buffer)
-        if has_prev:
-            buffer, has_buffer = new_buffer, True
-        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
-        step_index += 1
-        internals[0, n], internals[1, n], internals[2, n] = alpha, alpha_raw, lambda_n
-        internals[3, n], internals[4, n] = k_n, xi
-        _record_x(internals, n, 5, x, out)
-        state, applied, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run,
+        r, law = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, law)
+        internals[0, n], internals[1, n], internals[2, n] = r.alpha, r.alpha_raw, r.lambda_n
+        internals[3, n], internals[4, n] = r.k_n, r.xi
+        _record_x(internals, n, 5, law.x, r.out)
+        state, applied, ended, at_limit, restart = _step(n, r.effort, state, r.qn, r.qdn, run,
                                                          at_limit)
         last_t_ns, n = t_ns, n + 1
     return n, ended, at_limit, state
@@ -256,23 +240,19 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
 def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
     run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
     n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
-    zero = (0.0, 0.0, 0.0)
-    integral, has_prev, prev_qd, has_x, x, last_effort = zero, False, zero, False, zero, zero
-    applied = zero
+    law, applied = iteration_start(), (0.0, 0.0, 0.0)
     while n < disturbance.shape[0] and ended == 0:
         t_ns = n * fixed.dt_ns
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # Rfpt.reset
-            integral, has_prev, has_x, restart = zero, False, False, False
-        x = _observed(x, has_x, applied, last_effort, fixed, gains.model_gain,
-                      gains.model_offset)
+            law, restart = iteration_start(), False
+        if fixed.observe_applied:
+            law = observed(law, applied, gains.model_gain, gains.model_offset)
         q, qd, _ = state
-        effort, qn, qdn, _, x, integral, h_norm, sigma, out = rfpt_terms(
-            t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x)
-        internals[0, n], internals[1, n] = h_norm, sigma
-        _record_x(internals, n, 2, x, out)
-        has_x, has_prev, prev_qd, last_effort = True, True, qd, effort
-        state, applied, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run,
+        r, law = rfpt_terms(t, dt, q, qd, trajectory, gains, law)
+        internals[0, n], internals[1, n] = r.h_norm, r.sigma
+        _record_x(internals, n, 2, law.x, r.out)
+        state, applied, ended, at_limit, restart = _step(n, r.effort, state, r.qn, r.qdn, run,
                                                          at_limit)
         last_t_ns, n = t_ns, n + 1
     return n, ended, at_limit, state

@@ -21,8 +21,9 @@ it every step is ≈ K long in x whatever the error, and the command chatters (d
 
 Held commands: when the plant reports (in the state's effort) a drive other than the law's last
 command, the iteration continues from the x that the affine model maps to the applied drive,
-x = (Q - 10) / 10, so that the response it measures is the response to what acted. In lockstep
-the two are equal and nothing changes. When x leaves ``x_limit`` or turns non-finite,
+x = (Q - 10) / 10, so that the response it measures is the response to what acted
+(:mod:`pkg_controllers.iteration`, which RFPT shares). In lockstep the two are equal and nothing
+changes. When x leaves ``x_limit`` or turns non-finite,
 or Q needs clipping to ``effort_limit``, the law is out of its region of convergence: it
 reports ``out_of_region`` = 1, restarts the iteration from x = q̈^d and keeps Q finite and
 within the limit.
@@ -43,6 +44,8 @@ from pkg_common.validation import (
 )
 from pkg_plant.params import PlantParams
 
+from . import iteration
+from .iteration import ZERO3, IterationState
 from .law import LawOutput
 from .svd_grid import PAPER_GRID, SvdGrid, blend_kernel
 from .trajectory import NominalTrajectory, sample_kernel
@@ -52,21 +55,6 @@ from .trajectory import NominalTrajectory, sample_kernel
 # it applies the α of the previous step to the current c, so the step is no longer bounded by K.
 BUFFER_ORDERS = ("refresh_first", "use_first")
 SQRT3 = math.sqrt(3.0)
-ZERO3 = (0.0, 0.0, 0.0)
-
-
-def input_for(effort, gains) -> tuple:
-    """The x that the affine model Q = model_gain x + model_offset maps to ``effort``: where
-    the iteration continues from a drive it did not choose itself (held, clipped, delayed, or
-    another law's at a switch). RFPT's model has the same two fields."""
-    return input_kernel((float(effort[0]), float(effort[1]), float(effort[2])),
-                        float(gains.model_gain), float(gains.model_offset))
-
-
-@compiled
-def input_kernel(effort, gain: float, offset: float):
-    """x = (Q - offset) / gain per axle (:func:`input_for`)."""
-    return (effort[0] - offset) / gain, (effort[1] - offset) / gain, (effort[2] - offset) / gain
 
 
 @dataclass(frozen=True)
@@ -133,6 +121,21 @@ class StepGains(NamedTuple):
     effort_limit: float  # the command's clip [N | N·m]
 
 
+class FptSvdResult(NamedTuple):
+    """What :func:`fpt_svd_step` answers besides the next state."""
+
+    effort: tuple  # Q_n [N·m | N]
+    qn: tuple  # q^N(t_n) [rad | m]
+    qdn: tuple  # q̇^N(t_n) [rad/s | m/s]
+    target: tuple  # q̈^d*_n, the deformed desired acceleration [rad/s² | m/s²]
+    alpha: float  # the α used
+    alpha_raw: float  # the α estimate before the bound
+    lambda_n: float  # the regulating factor λ_n
+    k_n: float  # K_n
+    xi: float  # ξ_n = ‖q̈^d_n - q̈_r‖ [rad/s² | m/s²]
+    out: bool  # out of the region of convergence: restarted from q̈^d
+
+
 class FptSvd:
     name = "fpt_svd"
 
@@ -149,11 +152,12 @@ class FptSvd:
                                 gains.buffer_order == "refresh_first", float(gains.x_limit),
                                 float(gains.model_gain), float(gains.model_offset),
                                 float(gains.effort_limit))
+        self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
         fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
-                     *self.svd.kernel_args, 0, ZERO3, True, ZERO3, ZERO3, True, 0.0)
-        input_for(ZERO3, gains)  # a held drive's x (observe_applied): realtime runs, switches
-        self.reset(0.0, None, None)
+                     *self.svd.kernel_args, self.state._replace(has_prev=True))
+        self.observe_applied(ZERO3)  # a held drive's x (observe_applied): realtime runs
+        iteration.input_for(ZERO3, gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
         """The compiled loop's arguments for this law (pkg_controllers.compiled_loop):
@@ -161,54 +165,40 @@ class FptSvd:
         return (self.config.trajectory.kernel_args, self._gains, *self.svd.kernel_args)
 
     def reset(self, t: float, q, qd) -> None:
-        self.step_index = 0
-        self.integral = (0.0, 0.0, 0.0)
-        self.prev_qd = None
-        self.x = None
-        self.buffer = None
+        self.state: IterationState = iteration.iteration_start()
         self.out_of_region_count = 0
-        self.last_effort = None
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
-        """Taking over from another law (bumpless switch): continue the iteration from the
-        x that the affine model maps the last command to, and measure the first response
-        against the previous state's q̇, as if this law had sent that command."""
-        self.x = input_for(effort, self.config.gains)
-        self.last_effort = tuple(effort)
-        self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
+        """Taking over from another law (bumpless switch): :func:`iteration.seeded`."""
+        self.state = iteration.seeded(self.state, effort, previous_qd, self.config.gains)
 
     def observe_applied(self, effort) -> None:
         """The drive that acted over the last period (the state's effort); see the module doc."""
-        if self.x is None or tuple(effort) == self.last_effort:
-            return
-        self.x = input_for(effort, self.config.gains)
+        self.state = iteration.observed(self.state, (float(effort[0]), float(effort[1]),
+                                           float(effort[2])), self._gains.model_gain,
+                              self._gains.model_offset)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        prev_qd, buffer = self.prev_qd, self.buffer
-        (effort, qn, qdn, target, x, self.integral, buffer, alpha, alpha_raw, lambda_n, k_n,
-         xi, out) = fpt_svd_step(
-            float(t), float(dt), q, qd, self.config.trajectory.kernel_args, self._gains,
-            *self.svd.kernel_args, self.step_index, self.integral, prev_qd is not None,
-            prev_qd if prev_qd is not None else ZERO3, self.x if self.x is not None else ZERO3,
-            buffer is not None, buffer if buffer is not None else 0.0)
-        self.buffer = buffer if prev_qd is not None else self.buffer
-        self.x, self.prev_qd = x, (qd[0], qd[1], qd[2])
-        self.step_index += 1
-        self.out_of_region_count += out
-        self.last_effort = effort
-        internals = {"alpha": alpha, "alpha_raw": alpha_raw, "lambda": lambda_n, "K_n": k_n,
-                     "xi": xi, "deformed_1": x[0], "deformed_2": x[1], "deformed_3": x[2],
-                     "out_of_region": float(out)}
-        return LawOutput(effort, qn, qdn, target, internals)
+        r, self.state = fpt_svd_step(float(t), float(dt), q, qd,
+                                     self.config.trajectory.kernel_args, self._gains,
+                                     *self.svd.kernel_args, self.state)
+        self.out_of_region_count += r.out
+        x = self.state.x
+        internals = {"alpha": r.alpha, "alpha_raw": r.alpha_raw, "lambda": r.lambda_n,
+                     "K_n": r.k_n, "xi": r.xi, "deformed_1": x[0], "deformed_2": x[1],
+                     "deformed_3": x[2], "out_of_region": float(r.out)}
+        return LawOutput(r.effort, r.qn, r.qdn, r.target, internals)
 
 
 @compiled
-def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_index, integral,
-                 has_prev, prev_qd, x_prev, has_buffer, buffer):
-    """One step of the module doc's iteration. ``gains``: a :class:`StepGains`. Returns
-    (Q, q^N, q̇^N, q̈^d*, x, ∫e, buffer, α, α_n, λ_n, K_n, ξ, out of region)."""
+def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, state):
+    """One step of the module doc's iteration: (:class:`FptSvdResult`, the next
+    :class:`IterationState`). ``gains``: a :class:`StepGains`."""
     (K, P, D, half_i, eps1, eps2, shape, alpha_max, beta, refresh_first, x_limit, gain,
      offset, limit) = gains
+    step_index, integral, has_prev, prev_qd = state.step_index, state.integral, \
+        state.has_prev, state.prev_qd
+    x_prev, has_buffer, buffer = state.x, state.has_buffer, state.buffer
     (n1, n2, n3), qdn, (a1, a2, a3) = sample_kernel(t, trajectory[0], trajectory[1],
                                                     trajectory[2], trajectory[3])
     e1, e2, e3 = q[0] - n1, q[1] - n2, q[2] - n3
@@ -265,8 +255,9 @@ def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, step_inde
         out = True
         effort = (min(limit, max(-limit, effort[0])), min(limit, max(-limit, effort[1])),
                   min(limit, max(-limit, effort[2])))
-    return (effort, (n1, n2, n3), qdn, target, x, integral, buffer, alpha, alpha_raw,
-            lambda_n, k_n, xi, out)
+    return (FptSvdResult(effort, (n1, n2, n3), qdn, target, alpha, alpha_raw, lambda_n, k_n,
+                         xi, out),
+            iteration.stepped(state, integral, (qd[0], qd[1], qd[2]), x, effort, buffer))
 
 
 class FptSvdLaw(FptSvd):

@@ -33,11 +33,10 @@ from pkg_common.jit import compiled
 from pkg_common.validation import ParameterError, require_positive
 from pkg_plant.params import PlantParams
 
-from .fpt_svd import input_for
+from . import iteration
+from .iteration import ZERO3, IterationState
 from .law import LawOutput
 from .trajectory import NominalTrajectory, sample_kernel
-
-ZERO3 = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -84,11 +83,25 @@ def rfpt_iteration(x, h, K: float, B: float, A: float, h_min: float):
     return out
 
 
+class RfptResult(NamedTuple):
+    """What :func:`rfpt_terms` answers besides the next state."""
+
+    effort: tuple  # Q_n [N·m | N]
+    qn: tuple  # q^N(t_n) [rad | m]
+    qdn: tuple  # q̇^N(t_n) [rad/s | m/s]
+    desired: tuple  # x^d, (16)'s desired acceleration [rad/s² | m/s²]
+    h_norm: float  # ‖h‖ = ‖f(x_{n-1}) - x^d‖ [rad/s² | m/s²]
+    sigma: float  # σ = tanh(A ‖h‖)
+    out: bool  # out of the region of convergence: restarted from x^d
+
+
 @compiled
-def rfpt_terms(t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has_x, x_prev):
-    """One step of :class:`Rfpt`: (Q, q^N, q̇^N, x^d, x, ∫e, ‖h‖, σ, out of region).
+def rfpt_terms(t, dt, q, qd, trajectory, gains, state):
+    """One step of :class:`Rfpt`: (:class:`RfptResult`, the next :class:`IterationState`).
     ``gains``: a :class:`RfptStepGains`."""
     P, D, half_i, K, B, A, h_min, x_limit, gain, offset, limit = gains
+    integral, has_prev, prev_qd, has_x, x_prev = state.integral, state.has_prev, \
+        state.prev_qd, state.has_x, state.x
     qn, qdn, qddn = sample_kernel(t, trajectory[0], trajectory[1], trajectory[2], trajectory[3])
     e1, e2, e3 = q[0] - qn[0], q[1] - qn[1], q[2] - qn[2]
     i1, i2, i3 = integral
@@ -115,7 +128,8 @@ def rfpt_terms(t, dt, q, qd, trajectory, gains, integral, has_prev, prev_qd, has
         effort = (min(limit, max(-limit, effort[0])), min(limit, max(-limit, effort[1])),
                   min(limit, max(-limit, effort[2])))
     sigma = math.tanh(A * h_norm) if h_norm == h_norm else math.nan
-    return effort, qn, qdn, desired, x, integral, h_norm, sigma, out
+    return (RfptResult(effort, qn, qdn, desired, h_norm, sigma, out),
+            iteration.stepped(state, integral, (qd[0], qd[1], qd[2]), x, effort, state.buffer))
 
 
 class RfptStepGains(NamedTuple):
@@ -150,40 +164,32 @@ class Rfpt:
             g.model_offset, effort_limit)))
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
-        rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains, ZERO3, True,
-                   ZERO3, True, ZERO3)
-        input_for(ZERO3, self.gains)  # a held drive's x (observe_applied): realtime, switches
+        rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains,
+                   self.state._replace(has_prev=True, has_x=True))
+        self.observe_applied(ZERO3)  # a held drive's x (observe_applied): realtime runs
+        iteration.input_for(ZERO3, self.gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
         """The compiled loop's arguments for this law: (trajectory, gains)."""
         return self.trajectory.kernel_args, self._gains
 
     def reset(self, t: float, q, qd) -> None:
-        self.integral = (0.0, 0.0, 0.0)
-        self.prev_qd = None
-        self.x = None
-        self.last_effort = None
+        self.state: IterationState = iteration.iteration_start()
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
         """Taking over from another law: as FPT/SVD, continue from the last command's x."""
-        self.x = input_for(effort, self.gains)
-        self.last_effort = tuple(effort)
-        self.prev_qd = tuple(previous_qd) if previous_qd is not None else None
+        self.state = iteration.seeded(self.state, effort, previous_qd, self.gains)
 
     def observe_applied(self, effort) -> None:
         """As FPT/SVD: a held or clipped drive sets x to what the affine model maps it to."""
-        if self.x is not None and tuple(effort) != self.last_effort:
-            self.x = input_for(effort, self.gains)
+        self.state = iteration.observed(self.state, (float(effort[0]), float(effort[1]),
+                                           float(effort[2])), self._gains.model_gain,
+                              self._gains.model_offset)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        prev_qd, x_prev = self.prev_qd, self.x
-        effort, qn, qdn, desired, x, self.integral, h_norm, sigma, out = rfpt_terms(
-            float(t), float(dt), q, qd, self.trajectory.kernel_args, self._gains, self.integral,
-            prev_qd is not None, prev_qd if prev_qd is not None else ZERO3, x_prev is not None,
-            x_prev if x_prev is not None else ZERO3)
-        self.prev_qd = (qd[0], qd[1], qd[2])
-        self.x = x
-        self.last_effort = effort
-        internals = {"h_norm": h_norm, "sigma": sigma, "deformed_1": x[0], "deformed_2": x[1],
-                     "deformed_3": x[2], "out_of_region": float(out)}
-        return LawOutput(effort, qn, qdn, desired, internals)
+        r, self.state = rfpt_terms(float(t), float(dt), q, qd, self.trajectory.kernel_args,
+                                   self._gains, self.state)
+        x = self.state.x
+        internals = {"h_norm": r.h_norm, "sigma": r.sigma, "deformed_1": x[0],
+                     "deformed_2": x[1], "deformed_3": x[2], "out_of_region": float(r.out)}
+        return LawOutput(r.effort, r.qn, r.qdn, r.desired, internals)
