@@ -25,7 +25,7 @@ from pkg_plant.stepper import (
 )
 
 from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step
-from .iteration import iteration_start, observed
+from .iteration import iteration_start
 from .law_runner import runner_command_kernel
 from .rfpt import Rfpt, rfpt_terms
 from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
@@ -223,10 +223,9 @@ def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, sta
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # FptSvd.reset
             law, restart = iteration_start(), False
-        if fixed.observe_applied:
-            law = observed(law, applied, gains.model_gain, gains.model_offset)
         q, qd, _ = state
-        r, law = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, law)
+        r, law = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, law,
+                              applied, fixed.observe_applied)
         internals[0, n], internals[1, n], internals[2, n] = r.alpha, r.alpha_raw, r.lambda_n
         internals[3, n], internals[4, n] = r.k_n, r.xi
         _record_x(internals, n, 5, law.x, r.out)
@@ -246,10 +245,9 @@ def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, i
         t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
         if restart:  # Rfpt.reset
             law, restart = iteration_start(), False
-        if fixed.observe_applied:
-            law = observed(law, applied, gains.model_gain, gains.model_offset)
         q, qd, _ = state
-        r, law = rfpt_terms(t, dt, q, qd, trajectory, gains, law)
+        r, law = rfpt_terms(t, dt, q, qd, trajectory, gains, law, applied,
+                            fixed.observe_applied)
         internals[0, n], internals[1, n] = r.h_norm, r.sigma
         _record_x(internals, n, 2, law.x, r.out)
         state, applied, ended, at_limit, restart = _step(n, r.effort, state, r.qn, r.qdn, run,

@@ -155,8 +155,7 @@ class FptSvd:
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
         fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
-                     *self.svd.kernel_args, self.state._replace(has_prev=True))
-        self.observe_applied(ZERO3)  # a held drive's x (observe_applied): realtime runs
+                     *self.svd.kernel_args, self.state._replace(has_prev=True), ZERO3, True)
         iteration.input_for(ZERO3, gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
@@ -166,6 +165,7 @@ class FptSvd:
 
     def reset(self, t: float, q, qd) -> None:
         self.state: IterationState = iteration.iteration_start()
+        self.applied = None  # the drive the plant applied, heard before the next update
         self.out_of_region_count = 0
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
@@ -173,15 +173,16 @@ class FptSvd:
         self.state = iteration.seeded(self.state, effort, previous_qd, self.config.gains)
 
     def observe_applied(self, effort) -> None:
-        """The drive that acted over the last period (the state's effort); see the module doc."""
-        self.state = iteration.observed(self.state, (float(effort[0]), float(effort[1]),
-                                           float(effort[2])), self._gains.model_gain,
-                              self._gains.model_offset)
+        """The drive that acted over the last period (the state's effort), which the next
+        update hears first (:func:`iteration.observed`); see the module doc."""
+        self.applied = (float(effort[0]), float(effort[1]), float(effort[2]))
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
+        applied, self.applied = self.applied, None
         r, self.state = fpt_svd_step(float(t), float(dt), q, qd,
                                      self.config.trajectory.kernel_args, self._gains,
-                                     *self.svd.kernel_args, self.state)
+                                     *self.svd.kernel_args, self.state, applied or ZERO3,
+                                     applied is not None)
         self.out_of_region_count += r.out
         x = self.state.x
         internals = {"alpha": r.alpha, "alpha_raw": r.alpha_raw, "lambda": r.lambda_n,
@@ -191,11 +192,15 @@ class FptSvd:
 
 
 @compiled
-def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, state):
+def fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, state, applied,
+                 observe: bool):
     """One step of the module doc's iteration: (:class:`FptSvdResult`, the next
-    :class:`IterationState`). ``gains``: a :class:`StepGains`."""
+    :class:`IterationState`). ``gains``: a :class:`StepGains`; with ``observe``, the drive
+    ``applied`` over the last period is heard first (``observe_applied``)."""
     (K, P, D, half_i, eps1, eps2, shape, alpha_max, beta, refresh_first, x_limit, gain,
      offset, limit) = gains
+    if observe:
+        state = iteration.observed(state, applied, gain, offset)
     step_index, integral, has_prev, prev_qd = state.step_index, state.integral, \
         state.has_prev, state.prev_qd
     x_prev, has_buffer, buffer = state.x, state.has_buffer, state.buffer

@@ -96,10 +96,12 @@ class RfptResult(NamedTuple):
 
 
 @compiled
-def rfpt_terms(t, dt, q, qd, trajectory, gains, state):
+def rfpt_terms(t, dt, q, qd, trajectory, gains, state, applied, observe: bool):
     """One step of :class:`Rfpt`: (:class:`RfptResult`, the next :class:`IterationState`).
-    ``gains``: a :class:`RfptStepGains`."""
+    ``gains``: a :class:`RfptStepGains`; ``applied``, ``observe``: as in fpt_svd_step."""
     P, D, half_i, K, B, A, h_min, x_limit, gain, offset, limit = gains
+    if observe:
+        state = iteration.observed(state, applied, gain, offset)
     integral, has_prev, prev_qd, has_x, x_prev = state.integral, state.has_prev, \
         state.prev_qd, state.has_x, state.x
     qn, qdn, qddn = sample_kernel(t, trajectory[0], trajectory[1], trajectory[2], trajectory[3])
@@ -165,8 +167,7 @@ class Rfpt:
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
         rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains,
-                   self.state._replace(has_prev=True, has_x=True))
-        self.observe_applied(ZERO3)  # a held drive's x (observe_applied): realtime runs
+                   self.state._replace(has_prev=True, has_x=True), ZERO3, True)
         iteration.input_for(ZERO3, self.gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
@@ -175,6 +176,7 @@ class Rfpt:
 
     def reset(self, t: float, q, qd) -> None:
         self.state: IterationState = iteration.iteration_start()
+        self.applied = None  # the drive the plant applied, heard before the next update
 
     def seed(self, effort, previous_qd, previous_law=None) -> None:
         """Taking over from another law: as FPT/SVD, continue from the last command's x."""
@@ -182,13 +184,13 @@ class Rfpt:
 
     def observe_applied(self, effort) -> None:
         """As FPT/SVD: a held or clipped drive sets x to what the affine model maps it to."""
-        self.state = iteration.observed(self.state, (float(effort[0]), float(effort[1]),
-                                           float(effort[2])), self._gains.model_gain,
-                              self._gains.model_offset)
+        self.applied = (float(effort[0]), float(effort[1]), float(effort[2]))
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
+        applied, self.applied = self.applied, None
         r, self.state = rfpt_terms(float(t), float(dt), q, qd, self.trajectory.kernel_args,
-                                   self._gains, self.state)
+                                   self._gains, self.state, applied or ZERO3,
+                                   applied is not None)
         x = self.state.x
         internals = {"h_norm": r.h_norm, "sigma": r.sigma, "deformed_1": x[0],
                      "deformed_2": x[1], "deformed_3": x[2], "out_of_region": float(r.out)}
