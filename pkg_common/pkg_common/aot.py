@@ -132,8 +132,8 @@ def guard(specs: list, strict: bool):
 def _exportable(dispatcher) -> list:
     """The dispatcher's full signatures that a Python caller can reach, each once. A compiled
     caller that passes a constant (``0``, ``False``) gets an overload typed ``Literal[int](0)``,
-    a specialisation for that value that no Python call needs; beside the general overload it
-    made the kernel's guard check every scalar (fpt_svd_step: 23 µs a call against 2.6)."""
+    a specialisation for that value that no Python call needs; exported beside the general
+    overload, it would also make the kernel's guard check every scalar, at each call."""
     from numba.core import types
 
     seen = []

@@ -38,9 +38,8 @@ def test_the_module_is_built_and_current():
 
 def test_every_export_of_a_kernel_is_told_apart_by_its_guard():
     """Exports a guard cannot tell apart are one signature twice: the later is never called,
-    and the kernel's guard turns strict for nothing. A cold build once exported fpt_svd_step
-    and rfpt_terms twice each (a compiled caller's constant typed Literal[int](0)), and every
-    FPT/SVD step paid 44 scalar checks, 23 µs against 2.6."""
+    and the kernel's guard turns strict for nothing (a cold build exported fpt_svd_step and
+    rfpt_terms twice, the second for a compiled caller's constants, Literal[int](0))."""
     manifest = json.loads(aot.MANIFEST.read_text())
     for name, entries in manifest["exports"].items():
         specs = [json.dumps(spec) for _, spec in entries]
