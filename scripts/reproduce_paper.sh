@@ -12,7 +12,7 @@ for arg in "$@"; do  # --help: no set-up, no build
   fi
 done
 source "$ROOT/scripts/setup_env.sh"
-# The nodes' kernels built ahead of time once (about 25 s on a fresh checkout, 1 s after):
-# without them every node of the 28 runs calls numba's dispatcher, and a run takes 10 s, not 5.
-python -m pkg_common.launch pkg_bringup.warm >&2
+# The nodes' kernels built ahead of time once (1 s when current): without them every node of
+# the 28 runs calls numba's dispatcher, and a run takes twice as long.
+python -m pkg_common.launch pkg_bringup.warm --nodes >&2
 LAB_SCRIPT="scripts/$(basename "$0")" exec python -m pkg_common.launch pkg_bringup.study "$@"

@@ -3,7 +3,11 @@ fresh checkout's first runs start as fast as later ones, and builds the nodes' k
 of time (:mod:`pkg_common.aot`) so that a node starts without numba (``scripts/test.sh`` runs
 it first):
 
-    python -m pkg_bringup.warm
+    python -m pkg_bringup.warm [--nodes]
+
+``--nodes``: only the calls a node makes and the ahead-of-time module (the main job's set-up:
+about half the compile on a fresh checkout); the in-process loops then compile at their first
+use, into the same cache.
 """
 
 from __future__ import annotations
@@ -12,10 +16,9 @@ import sys
 import time
 
 
-def warm_cache() -> float:
-    """Every built-in law's loop, compiled and step by step (the calls the nodes make), with
-    and without friction, under a sine disturbance; the seconds it took (about 11 s the first
-    time, 0.4 s from the cache)."""
+def warm_cache(loops: bool = True) -> float:
+    """Every built-in law's loop step by step (the calls the nodes make) and, with ``loops``,
+    compiled, with and without friction, under a sine disturbance; the seconds it took."""
     from pkg_controllers.closed_loop import run_closed_loop
     from pkg_controllers.laws import BUILTIN, ControllerConfig, make_law
     from pkg_controllers.trajectory import NominalTrajectory
@@ -27,7 +30,7 @@ def warm_cache() -> float:
     NominalTrajectory().sample(0.0)  # the analysis and the live view draw q^N(t)
     for friction in (False, True):
         for law in BUILTIN:
-            for compiled in (True, False):
+            for compiled in (True, False) if loops else (False,):
                 run_closed_loop(PlantStepper(PlantConfig(friction_enabled=friction)),
                                 make_law(ControllerConfig(law=law)),
                                 PlantState.make((0.6, -0.4, 0.0)), 0.002,
@@ -36,10 +39,16 @@ def warm_cache() -> float:
     return time.perf_counter() - start
 
 
-def main() -> int:
+def main(argv=None) -> int:
     from pkg_common import aot, jit
 
-    print(f"compiled core: ready in {warm_cache():.1f} s (kernels cached on disk)")
+    argv = sys.argv[1:] if argv is None else argv
+    if argv not in ([], ["--nodes"]):
+        print("usage: python -m pkg_bringup.warm [--nodes]", file=sys.stderr)
+        return 2
+    loops = not argv
+    what = "" if loops else " for the nodes (the in-process loops compile at their first use)"
+    print(f"compiled core{what}: ready in {warm_cache(loops):.1f} s (kernels cached on disk)")
     if not jit.ENABLED:
         print("compiled core: NUMBA_DISABLE_JIT is set; nothing built ahead of time")
         return 0
