@@ -122,9 +122,29 @@ def _all(checks: tuple, values) -> bool:
 def guard(specs: list, strict: bool):
     """A function of the export's arguments: true where the export reads them as numba
     would type them (tuples by length, arrays by dtype, rank and contiguity, and with
-    ``strict`` scalars by type)."""
+    ``strict`` scalars by type).
+
+    A tuple is immutable, so the last one admitted at each position is admitted again without
+    a look inside: a law's trajectory, gains and geometry, and the plant's parameters, are the
+    same objects at every call. Holding it keeps its id from being reused."""
     checks, count = _checks(specs, strict), len(specs)
-    return lambda *args: len(args) == count and _all(checks, args)
+    tuples = frozenset(k for k, spec in enumerate(specs) if spec[0] == "t")
+    admitted = [None] * count
+
+    def admits(*args) -> bool:
+        if len(args) != count:
+            return False
+        for k, check in checks:
+            value = args[k]
+            if value is admitted[k]:
+                continue
+            if not check(value):
+                return False
+            if k in tuples:
+                admitted[k] = value
+        return True
+
+    return admits
 
 
 # ---- build and load ----------------------------------------------------------------------

@@ -114,6 +114,19 @@ def test_a_guard_admits_contiguous_arrays_of_the_signatures_dtype_and_rank_only(
     assert not fits([0, 1, 2])
 
 
+def test_a_guard_looks_inside_each_new_tuple_and_at_every_array():
+    """The last tuple admitted at a position is admitted again by identity (a tuple cannot
+    change); another tuple, and every array (whose rank can change in place), is looked at."""
+    fits = aot.guard([["t", [["t", ["f", "f"]], "f"]], ["a", "float64", 1]], strict=False)
+    nested, array = ((1.0, 2.0), 3.0), np.zeros(3)
+    assert fits(nested, array) and fits(nested, array)
+    assert not fits(((1.0,), 3.0), array)
+    assert not fits(([1.0, 2.0], 3.0), array)
+    assert fits(nested, array)
+    array.shape = (3, 1)
+    assert not fits(nested, array)
+
+
 def test_a_strict_guard_also_tells_scalars_apart():
     """Where a kernel has several signatures, the scalars choose among them."""
     as_float, as_int = (aot.guard([s], strict=True) for s in ("f", "i"))
