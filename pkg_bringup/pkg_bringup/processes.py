@@ -19,6 +19,9 @@ from pkg_common.safe_files import open_write
 # ends only when the kernel wakes it. In CI (2026-12-18) a plant still held on 5 s after
 # SIGKILL, and the orchestrator ended in a traceback.
 KILLED_WAIT_S = 30.0
+# [s] between two looks at the nodes' /proc states: a stop the supervision sees is measured to
+# within about one period at either end
+SAMPLE_PERIOD_S = 0.1
 
 
 def _die_with_parent() -> None:
@@ -152,7 +155,7 @@ def supervise(nodes: list[Node], env_of, log) -> Supervision:
                                       f"before the plant finished:\n{node.tail()}")
             stops.sample({n.name: n.proc.pid for n in nodes if n.proc is not None})
             try:
-                plant.proc.wait(timeout=0.1)
+                plant.proc.wait(timeout=SAMPLE_PERIOD_S)
             except subprocess.TimeoutExpired:
                 pass
         if plant.proc.returncode != 0:

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pkg_bringup.processes import SAMPLE_PERIOD_S
 from pkg_common.domains import DomainLock, participants, private_domain
 from pkg_mcap.reader import read_bag
 from rostest_util import set_aside_while_behind, start_module, verdict, wait_until
@@ -315,7 +316,11 @@ def test_a_recorder_stopped_in_realtime_does_not_hold_the_loop_and_is_named(tmp_
     def check(out, code, err):
         assert code == 0, err
         line = verdict(err)
-        assert "the recorder did not run for 3." in line, line
+        # The recorder's own clock times a stop from its last drain (>= 3 s). Stopped before
+        # its first drain, it is named from /proc, looked at every SAMPLE_PERIOD_S: the first
+        # look that sees it stopped can come a period late (two, on a busy machine).
+        stopped = float(line.split("the recorder did not run for ")[1].split(" s")[0])
+        assert 3.0 - 2 * SAMPLE_PERIOD_S <= stopped < 4.0, line
         gap = float(err.split("/joint_commands: ")[1].split("longest gap between messages ")[1]
                     .split(" ms")[0])
         assert gap < 1000, err  # 2,001 ms when the recorder's reader held the writers
