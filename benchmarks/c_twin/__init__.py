@@ -60,7 +60,8 @@ def write_inputs(path: Path, inputs) -> None:
     kind, law_args, plant_args, s, initial, table, effort_limit, _, nominal_dt, steps = inputs
     if kind != SLOTINE_LI:
         raise ValueError("the C twin runs a Slotine-Li law")
-    trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, _ = law_args
+    trajectory, gains, geometry, adaptation, p_hat0 = law_args
+    adapt, rule, gain_inv = adaptation.on, adaptation.rule, adaptation.gain_inv
     if rule != 0:
         raise ValueError("the C twin runs the gradient rule")
     products, paper, friction_on, axle1, axle2, axle3, substeps = plant_args

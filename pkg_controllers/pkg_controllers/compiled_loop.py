@@ -4,10 +4,11 @@ The same steps as :func:`pkg_controllers.closed_loop.run_closed_loop`'s Python l
 stays the definition: :class:`LawRunner`'s rules (restart at the first state and after a
 non-finite command, dt from the stamps, the applied drive heard first, saturation) and
 :class:`PlantRun`'s (transport delay, saturation, ``saturation_limit``, the state's bounds),
-calling the very kernels the nodes call (:func:`euler_step`, :func:`slotine_li_terms`,
-:func:`gradient_step`, :func:`fpt_svd_step`, :func:`rfpt_terms`) and the FPT family's state
-rules (:mod:`pkg_controllers.iteration`). A test holds the two loops equal bit for bit.
-Plug-in laws, and the built-in laws without a kernel here, run the Python loop.
+calling the very step kernels the laws' classes call (:func:`euler_step`,
+:func:`slotine_li_step`, :func:`fpt_svd_step`, :func:`rfpt_terms`) and the FPT family's state
+rules (:mod:`pkg_controllers.iteration`). Each law's loop is its law's step between the shared
+:func:`_begin`, :func:`_clock` and :func:`_advance`. A test holds the two loops equal bit for
+bit. Plug-in laws, subclasses of the built-in ones among them, run the Python loop.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ from .fpt_svd import FptSvd, FptSvdLaw, fpt_svd_step
 from .iteration import iteration_start
 from .law_runner import runner_command_kernel
 from .rfpt import Rfpt, rfpt_terms
-from .slotine_li import SlotineLi, adaptation_step, slotine_li_terms
+from .robust_slotine_li import DeadZone, EModification, Projection, SigmaModification
+from .slotine_li import AdaptiveSlotineLi, FixedSlotineLi, SlotineLi, slotine_li_step
 
 SLOTINE_LI, FPT_SVD, RFPT = 0, 1, 2  # the law kernels
 INTERNALS = {SLOTINE_LI: ("p_hat_1", "p_hat_2", "p_hat_3", "S_1", "S_2", "S_3"),
@@ -53,18 +55,29 @@ class LoopRules(NamedTuple):
     nominal_dt: float  # [s] the runner's dt at a (re)start
 
 
+class LoopCarry(NamedTuple):
+    """What a step of the loop hands the next (the law's own state aside)."""
+
+    n: int  # the step
+    ended: int  # NO_FAILURE, SATURATED or LEFT_BOUNDS
+    at_limit: int  # [steps] the drive held at the plant's effort limit so far
+    restart: bool  # the runner (re)starts the law at step n
+    last_t_ns: int  # [ns] the stamp the law last answered
+    state: tuple  # the plant's (q, q̇, z) at step n
+    applied: tuple  # the drive the plant applied over step n - 1
+
+
+#: The built-in laws this module runs, by their exact class: a subclass may step otherwise.
+KINDS = {SlotineLi: SLOTINE_LI, AdaptiveSlotineLi: SLOTINE_LI, FixedSlotineLi: SLOTINE_LI,
+         SigmaModification: SLOTINE_LI, EModification: SLOTINE_LI, DeadZone: SLOTINE_LI,
+         Projection: SLOTINE_LI, FptSvd: FPT_SVD, FptSvdLaw: FPT_SVD, Rfpt: RFPT}
+
+
 def law_kernel(law):
-    """(kind, its arguments) for a built-in law this module runs, or None. A subclass that
-    changes how the law steps (``update``, ``adapted``, ``reset``) runs the Python loop."""
-    kind = type(law)
-    if isinstance(law, SlotineLi) and kind.update is SlotineLi.update and \
-            kind.adapted is SlotineLi.adapted and kind.reset is SlotineLi.reset:
-        return SLOTINE_LI, law.loop_args()  # Slotine-Li and its robust variants
-    if kind in (FptSvd, FptSvdLaw):
-        return FPT_SVD, law.loop_args()
-    if kind is Rfpt:
-        return RFPT, law.loop_args()
-    return None
+    """(kind, its arguments: the law's ``loop_args()``) for a built-in law this module runs,
+    or None."""
+    kind = KINDS.get(type(law))
+    return None if kind is None else (kind, law.loop_args())
 
 
 class LoopBuffers:
@@ -102,21 +115,10 @@ def run_compiled(kind, law_args, plant_args, settings, initial, disturbance, eff
                       float(nominal_dt))
     state = (tuple(map(float, initial.q)), tuple(map(float, initial.qd)),
              tuple(map(float, initial.bristle_state)))
-    if kind == SLOTINE_LI:
-        trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params = law_args
-        count, ended, info, last = _slotine_li_loop(
-            trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params, plant_args, fixed,
-            state, np.ascontiguousarray(disturbance, dtype=float), rows, internals)
-    elif kind == FPT_SVD:
-        trajectory, gains, nodes, width, by_q1 = law_args
-        count, ended, info, last = _fpt_svd_loop(
-            trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
-            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
-    else:
-        trajectory, gains = law_args
-        count, ended, info, last = _rfpt_loop(
-            trajectory, gains, plant_args, fixed, state,
-            np.ascontiguousarray(disturbance, dtype=float), rows, internals)
+    disturbance = np.ascontiguousarray(disturbance, dtype=float)
+    loop = {SLOTINE_LI: _slotine_li_loop, FPT_SVD: _fpt_svd_loop, RFPT: _rfpt_loop}[kind]
+    count, ended, info, last = loop(law_args, plant_args, fixed, state, disturbance, rows,
+                                    internals)
     return {"count": count, "ended": ended, "info": info, "last": last,
             "rows": rows[:, :count], "internals": {name: internals[k, :count]
                                                    for k, name in enumerate(INTERNALS[kind])}}
@@ -163,23 +165,41 @@ def _record(n, state, dist, qn, qdn, rows):
 
 
 @compiled(inline=True)
-def _step(n, effort, state, qn, qdn, run, at_limit):
-    """The rest of step n once the law has answered: the runner's checks, the record, the
-    plant's advance. ``run``: (plant_args, fixed, in_flight, rows, disturbance). Returns
-    (next state, drive applied, how it ended, at_limit, restart the law)."""
-    plant_args, fixed, in_flight, rows, disturbance = run
-    command, restart = runner_command_kernel(effort, fixed.runner_effort_limit)
-    dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
-    _record(n, state, dist, qn, qdn, rows)
-    state, applied, ended, at_limit = _plant_advance(n, command, dist, state, plant_args, fixed,
-                                                     in_flight, at_limit, rows)
-    return state, applied, ended, at_limit, restart
+def _begin(state, plant_args, fixed, rows, disturbance):
+    """(the carry at step 0: the law to be started, nothing applied yet; the run's fixed
+    parts for :func:`_advance`: plant_args, fixed, the delay queue, rows, disturbance)."""
+    in_flight = np.zeros((max(fixed.delay_steps, 1), 3))  # PlantRun's queue, as a ring
+    return (LoopCarry(0, NO_FAILURE, 0, True, 0, state, (0.0, 0.0, 0.0)),
+            (plant_args, fixed, in_flight, rows, disturbance))
 
 
 @compiled(inline=True)
-def _runner_dt(restart: bool, t_ns: int, last_t_ns: int, nominal_dt: float) -> float:
-    """LawRunner's dt: nominal_dt at a (re)start, else the difference of the stamps."""
-    return nominal_dt if restart else (t_ns - last_t_ns) / 1e9
+def _clock(carry: LoopCarry, fixed):
+    """What the runner hands the law at step n: (t, dt, q, q̇), with dt = nominal_dt at a
+    (re)start, else the difference of the stamps (LawRunner)."""
+    t_ns = carry.n * fixed.dt_ns
+    q, qd, _ = carry.state
+    return (t_ns / 1e9, fixed.nominal_dt if carry.restart else (t_ns - carry.last_t_ns) / 1e9,
+            q, qd)
+
+
+@compiled(inline=True)
+def _advance(carry: LoopCarry, effort, qn, qdn, run) -> LoopCarry:
+    """The rest of step n once the law has answered ``effort``: the runner's checks, the
+    record, the plant's advance. ``run``: (plant_args, fixed, in_flight, rows, disturbance)."""
+    plant_args, fixed, in_flight, rows, disturbance = run
+    n = carry.n
+    command, restart = runner_command_kernel(effort, fixed.runner_effort_limit)
+    dist = (disturbance[n, 0], disturbance[n, 1], disturbance[n, 2])
+    _record(n, carry.state, dist, qn, qdn, rows)
+    state, applied, ended, at_limit = _plant_advance(n, command, dist, carry.state, plant_args,
+                                                     fixed, in_flight, carry.at_limit, rows)
+    return LoopCarry(n + 1, ended, at_limit, restart, n * fixed.dt_ns, state, applied)
+
+
+@compiled(inline=True)
+def _running(carry: LoopCarry, disturbance) -> bool:
+    return carry.ended == NO_FAILURE and carry.n < disturbance.shape[0]
 
 
 @compiled(inline=True)
@@ -191,66 +211,48 @@ def _record_x(internals, n, first: int, x, out: bool) -> None:
 
 
 @compiled
-def _slotine_li_loop(trajectory, gains, geometry, gain_inv, adapt, p_hat0, rule, params,
-                     plant_args, fixed, state, disturbance, rows, internals):
-    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
-    n, ended, at_limit, restart, last_t_ns, p_hat = 0, 0, 0, True, 0, p_hat0
-    while n < disturbance.shape[0] and ended == 0:
-        t_ns = n * fixed.dt_ns
-        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
-        if restart:  # SlotineLi.reset: p̂ back to the model's
-            p_hat, restart = p_hat0, False
-        q, qd, _ = state
-        effort, qn, qdn, _, s, ys = slotine_li_terms(t, trajectory, q, qd, gains, p_hat,
-                                                     geometry)
-        internals[0, n], internals[1, n], internals[2, n] = p_hat
-        internals[3, n], internals[4, n], internals[5, n] = s
-        if adapt:
-            p_hat = adaptation_step(rule, p_hat, ys, s, dt, gain_inv, params)
-        state, _, ended, at_limit, restart = _step(n, effort, state, qn, qdn, run, at_limit)
-        last_t_ns, n = t_ns, n + 1
-    return n, ended, at_limit, state
+def _slotine_li_loop(law_args, plant_args, fixed, state, disturbance, rows, internals):
+    trajectory, gains, geometry, adaptation, p_hat0 = law_args
+    c, run = _begin(state, plant_args, fixed, rows, disturbance)
+    p_hat = p_hat0
+    while _running(c, disturbance):
+        t, dt, q, qd = _clock(c, fixed)
+        p_hat = p_hat0 if c.restart else p_hat  # SlotineLi.reset: p̂ back to the model's
+        internals[0, c.n], internals[1, c.n], internals[2, c.n] = p_hat
+        r, p_hat = slotine_li_step(t, dt, q, qd, trajectory, gains, geometry, p_hat, adaptation)
+        internals[3, c.n], internals[4, c.n], internals[5, c.n] = r.s
+        c = _advance(c, r.effort, r.qn, r.qdn, run)
+    return c.n, c.ended, c.at_limit, c.state
 
 
 @compiled
-def _fpt_svd_loop(trajectory, gains, nodes, width, by_q1, plant_args, fixed, state,
-                  disturbance, rows, internals):
-    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
-    n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
-    law, applied = iteration_start(), (0.0, 0.0, 0.0)
-    while n < disturbance.shape[0] and ended == 0:
-        t_ns = n * fixed.dt_ns
-        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
-        if restart:  # FptSvd.reset
-            law, restart = iteration_start(), False
-        q, qd, _ = state
+def _fpt_svd_loop(law_args, plant_args, fixed, state, disturbance, rows, internals):
+    trajectory, gains, nodes, width, by_q1 = law_args
+    c, run = _begin(state, plant_args, fixed, rows, disturbance)
+    law = iteration_start()
+    while _running(c, disturbance):
+        t, dt, q, qd = _clock(c, fixed)
+        law = iteration_start() if c.restart else law  # FptSvd.reset
         r, law = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, law,
-                              applied, fixed.observe_applied)
-        internals[0, n], internals[1, n], internals[2, n] = r.alpha, r.alpha_raw, r.lambda_n
-        internals[3, n], internals[4, n] = r.k_n, r.xi
-        _record_x(internals, n, 5, law.x, r.out)
-        state, applied, ended, at_limit, restart = _step(n, r.effort, state, r.qn, r.qdn, run,
-                                                         at_limit)
-        last_t_ns, n = t_ns, n + 1
-    return n, ended, at_limit, state
+                              c.applied, fixed.observe_applied)
+        internals[0, c.n], internals[1, c.n], internals[2, c.n] = r.alpha, r.alpha_raw, r.lambda_n
+        internals[3, c.n], internals[4, c.n] = r.k_n, r.xi
+        _record_x(internals, c.n, 5, law.x, r.out)
+        c = _advance(c, r.effort, r.qn, r.qdn, run)
+    return c.n, c.ended, c.at_limit, c.state
 
 
 @compiled
-def _rfpt_loop(trajectory, gains, plant_args, fixed, state, disturbance, rows, internals):
-    run = (plant_args, fixed, np.zeros((max(fixed.delay_steps, 1), 3)), rows, disturbance)
-    n, ended, at_limit, restart, last_t_ns = 0, 0, 0, True, 0
-    law, applied = iteration_start(), (0.0, 0.0, 0.0)
-    while n < disturbance.shape[0] and ended == 0:
-        t_ns = n * fixed.dt_ns
-        t, dt = t_ns / 1e9, _runner_dt(restart, t_ns, last_t_ns, fixed.nominal_dt)
-        if restart:  # Rfpt.reset
-            law, restart = iteration_start(), False
-        q, qd, _ = state
-        r, law = rfpt_terms(t, dt, q, qd, trajectory, gains, law, applied,
+def _rfpt_loop(law_args, plant_args, fixed, state, disturbance, rows, internals):
+    trajectory, gains = law_args
+    c, run = _begin(state, plant_args, fixed, rows, disturbance)
+    law = iteration_start()
+    while _running(c, disturbance):
+        t, dt, q, qd = _clock(c, fixed)
+        law = iteration_start() if c.restart else law  # Rfpt.reset
+        r, law = rfpt_terms(t, dt, q, qd, trajectory, gains, law, c.applied,
                             fixed.observe_applied)
-        internals[0, n], internals[1, n] = r.h_norm, r.sigma
-        _record_x(internals, n, 2, law.x, r.out)
-        state, applied, ended, at_limit, restart = _step(n, r.effort, state, r.qn, r.qdn, run,
-                                                         at_limit)
-        last_t_ns, n = t_ns, n + 1
-    return n, ended, at_limit, state
+        internals[0, c.n], internals[1, c.n] = r.h_norm, r.sigma
+        _record_x(internals, c.n, 2, law.x, r.out)
+        c = _advance(c, r.effort, r.qn, r.qdn, run)
+    return c.n, c.ended, c.at_limit, c.state

@@ -60,16 +60,15 @@ class SlotineLi:
     def __init__(self, config: SlotineLiConfig):
         self.config = config.validate()
         self.name = "slotine_li" if config.adapt else "slotine_li_fixed"
-        self._gain_inv = tuple(1.0 / g for g in config.gains.gamma)  # G⁻¹ (diagonal)
         self._kernel_gains = (float(config.gains.Lambda), float(config.gains.kd))
         e = config.estimate
         self._geometry = (float(e.L1), float(e.L2), float(e.g), model.is_paper(config.variant))
-        self._rule = self.rule()
+        rule, params = self.rule()
+        self._adaptation = Adaptation(bool(config.adapt), int(rule),
+                                      tuple(1.0 / g for g in config.gains.gamma), params)
         zero = (0.0, 0.0, 0.0)  # compiled (or loaded from the cache) now, not at a first state
-        adaptation_step(int(self._rule[0]), zero, zero, zero, 0.0, self._gain_inv,
-                        self._rule[1])
-        slotine_li_terms(0.0, config.trajectory.kernel_args, zero, zero, self._kernel_gains, zero,
-                         self._geometry)
+        slotine_li_step(0.0, 0.0, zero, zero, config.trajectory.kernel_args, self._kernel_gains,
+                        self._geometry, zero, self._adaptation)
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
@@ -88,34 +87,48 @@ class SlotineLi:
             self.p_hat = tuple(float(v) for v in p_hat)
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
-        cfg = self.config
         p_hat = self.p_hat
-        effort, qn, qdn, vd, s, ys = slotine_li_terms(
-            float(t), cfg.trajectory.kernel_args, q, qd, self._kernel_gains, p_hat,
-            self._geometry)
+        step, self.p_hat = slotine_li_step(float(t), float(dt), q, qd,
+                                           self.config.trajectory.kernel_args,
+                                           self._kernel_gains, self._geometry, p_hat,
+                                           self._adaptation)
+        s = step.s
         internals = {"p_hat_1": p_hat[0], "p_hat_2": p_hat[1], "p_hat_3": p_hat[2],
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
-        if cfg.adapt:
-            self.p_hat = self.adapted(p_hat, ys, s, dt)
-        return LawOutput(effort, qn, qdn, vd, internals)
+        return LawOutput(step.effort, step.qn, step.qdn, step.vd, internals)
 
     def rule(self) -> tuple[AdaptationRule, RuleParams]:
-        """The adaptation rule and its parameters for :func:`adaptation_step`: the robust
-        variants (pkg_controllers.robust_slotine_li) choose theirs."""
+        """The adaptation rule and its parameters (:class:`Adaptation`): the robust variants
+        (pkg_controllers.robust_slotine_li) choose theirs."""
         return AdaptationRule.GRADIENT, RuleParams()
-
-    def adapted(self, p_hat, ys, s, dt: float):
-        """p̂_{n+1} by the law's rule (:func:`adaptation_step`)."""
-        return adaptation_step(int(self._rule[0]), p_hat, ys, s, float(dt), self._gain_inv,
-                               self._rule[1])
 
     def loop_args(self) -> tuple:
         """The compiled loop's arguments for this law (pkg_controllers.compiled_loop):
-        (trajectory, (Λ, K_D), geometry, G⁻¹, adapt, p̂ at a start, rule, its params)."""
-        rule, params = self._rule
+        (trajectory, (Λ, K_D), geometry, its Adaptation, p̂ at a start)."""
         return (self.config.trajectory.kernel_args, self._kernel_gains, self._geometry,
-                self._gain_inv, bool(self.config.adapt), self.initial_p_hat(), int(rule),
-                params)
+                self._adaptation, self.initial_p_hat())
+
+
+class SlotineLiStep(NamedTuple):
+    """What one step of eq (3) yields besides p̂_{n+1}."""
+
+    effort: tuple  # Q of eq (3) [N | N·m]
+    qn: tuple  # q^N(t) [m | rad]
+    qdn: tuple  # q̇^N(t)
+    vd: tuple  # v̇ = q̈^N - Λ ė
+    s: tuple  # S = ė + Λ e
+
+
+@compiled(inline=True)
+def slotine_li_step(t: float, dt: float, q, qd, trajectory, gains, geometry, p_hat,
+                    adaptation):
+    """One step of the law: Q of eq (3) at p̂_n and p̂_{n+1} by ``adaptation``
+    (:class:`Adaptation`; p̂ held where it is off). Returns (SlotineLiStep, p̂_{n+1})."""
+    effort, qn, qdn, vd, s, ys = slotine_li_terms(t, trajectory, q, qd, gains, p_hat, geometry)
+    if adaptation.on:
+        p_hat = adaptation_step(adaptation.rule, p_hat, ys, s, dt, adaptation.gain_inv,
+                                adaptation.params)
+    return SlotineLiStep(effort, qn, qdn, vd, s), p_hat
 
 
 @compiled(inline=True)
@@ -157,6 +170,15 @@ class RuleParams(NamedTuple):
     p_hat0: tuple[float, float, float] = (0.0, 0.0, 0.0)  # SIGMA: the estimate leaked to
     p_min: tuple[float, float, float] = (0.0, 0.0, 0.0)  # PROJECTION: m1, m2, M [kg]
     p_max: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class Adaptation(NamedTuple):
+    """How p̂ moves after a step (eq (3)'s dp̂/dt, or a robust variant's)."""
+
+    on: bool  # false: p̂ held at the model estimate (slotine_li_fixed)
+    rule: int  # an AdaptationRule
+    gain_inv: tuple[float, float, float]  # G⁻¹, diagonal
+    params: RuleParams  # the rule's numbers
 
 
 @compiled(inline=True)
