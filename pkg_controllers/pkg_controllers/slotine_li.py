@@ -67,8 +67,8 @@ class SlotineLi:
         self._adaptation = Adaptation(bool(config.adapt), int(rule),
                                       tuple(1.0 / g for g in config.gains.gamma), params)
         zero = (0.0, 0.0, 0.0)  # compiled (or loaded from the cache) now, not at a first state
-        slotine_li_step(0.0, 0.0, zero, zero, config.trajectory.kernel_args, self._kernel_gains,
-                        self._geometry, zero, self._adaptation)
+        slotine_li_answer(0.0, 0.0, zero, zero, config.trajectory.kernel_args,
+                          self._kernel_gains, self._geometry, zero, self._adaptation)
         self.reset(0.0, None, None)
 
     def reset(self, t: float, q, qd) -> None:
@@ -88,14 +88,12 @@ class SlotineLi:
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         p_hat = self.p_hat
-        step, self.p_hat = slotine_li_step(float(t), float(dt), q, qd,
-                                           self.config.trajectory.kernel_args,
-                                           self._kernel_gains, self._geometry, p_hat,
-                                           self._adaptation)
-        s = step.s
+        effort, qn, qdn, vd, s, self.p_hat = slotine_li_answer(
+            float(t), float(dt), q, qd, self.config.trajectory.kernel_args, self._kernel_gains,
+            self._geometry, p_hat, self._adaptation)
         internals = {"p_hat_1": p_hat[0], "p_hat_2": p_hat[1], "p_hat_3": p_hat[2],
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
-        return LawOutput(step.effort, step.qn, step.qdn, step.vd, internals)
+        return LawOutput(effort, qn, qdn, vd, internals)
 
     def rule(self) -> tuple[AdaptationRule, RuleParams]:
         """The adaptation rule and its parameters (:class:`Adaptation`): the robust variants
@@ -129,6 +127,17 @@ def slotine_li_step(t: float, dt: float, q, qd, trajectory, gains, geometry, p_h
         p_hat = adaptation_step(adaptation.rule, p_hat, ys, s, dt, adaptation.gain_inv,
                                 adaptation.params)
     return SlotineLiStep(effort, qn, qdn, vd, s), p_hat
+
+
+@compiled
+def slotine_li_answer(t: float, dt: float, q, qd, trajectory, gains, geometry, p_hat,
+                      adaptation):
+    """:func:`slotine_li_step` for a Python caller (the class, so a node): its answer read by
+    name and handed on flat, (Q, q^N, q̇^N, v̇, S, p̂_{n+1}). A NamedTuple returned to Python
+    costs its boxing, about 2 µs of a 5.4 µs update ahead of time (docs/decisions.md, "Names
+    at the boundary"); plain tuples cost next to nothing."""
+    r, p_next = slotine_li_step(t, dt, q, qd, trajectory, gains, geometry, p_hat, adaptation)
+    return r.effort, r.qn, r.qdn, r.vd, r.s, p_next
 
 
 @compiled(inline=True)
