@@ -98,6 +98,12 @@ def mode() -> str:
     return "ahead of time" if any(k.ahead for k in _KERNELS) else "unused"
 
 
+def report(logger, who: str) -> None:
+    """Tell ``logger`` (a node's) how its kernels ran: a warning where a call missed the
+    ahead-of-time build and made the process import numba (0.65 s of start-up)."""
+    (logger.warning if _MISSED else logger.info)(f"{who}: the numeric core ran {mode()}")
+
+
 def _shape(value) -> str:
     """An argument's type as a guard sees it, for the log: (float, (float, float), ...)."""
     if isinstance(value, tuple) and not isinstance(value, str):

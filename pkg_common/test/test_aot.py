@@ -77,9 +77,18 @@ def test_arguments_an_export_would_misread_go_to_numba_with_the_same_numbers():
     int64 array as float64 without an error: the guards send such calls to the JIT, which
     types them as they are."""
     out = child("""
+class Logger:
+    def __init__(self):
+        self.lines = []
+    def info(self, text):
+        self.lines.append(("info", text))
+    def warning(self, text):
+        self.lines.append(("warning", text))
 drive = (1.0, 2.0, 3.0)
 good = stepper.euler_step(q, qd, z, drive, (0.0, 0.0, 0.0), 0.001, *args)
 assert jit.mode() == "ahead of time"
+logger = Logger()
+jit.report(logger, "plant")
 sines = ((0.5, 0.2, 0.1), (1.0, 2.0, 3.0), (0.0, 0.1, 0.2))
 times = np.arange(0, 2_000_000_000, 1_000_000, dtype=np.int64)
 table = profiles.sine_table(times, *sines, 0.5, 1.5)
@@ -88,6 +97,9 @@ listed = stepper.euler_step(list(q), qd, z, drive, (0.0, 0.0, 0.0), 0.001, *args
 print(jit.mode().startswith("jit (numba imported for euler_step(list, (float, float, float)"),
       "numba" in sys.modules)
 assert listed == good, (listed, good)
+jit.report(logger, "plant")  # the node's last line: a miss is a warning that names the call
+assert logger.lines[0] == ("info", "plant: the numeric core ran ahead of time"), logger.lines
+assert logger.lines[1][0] == "warning" and "euler_step(list" in logger.lines[1][1], logger.lines
 strided = np.repeat(times, 2)[::2]
 assert not strided.flags.c_contiguous
 assert np.array_equal(profiles.sine_table(strided, *sines, 0.5, 1.5), table)

@@ -205,7 +205,7 @@ class ControllerNode(Node):
         self.get_logger().info(f"controller: {self.runner.counts}, refused {self.refused}, "
                                f"from strangers {self.source.chain.refused}, passed over for a "
                                f"newer state {self.source.skipped}")
-        self.get_logger().info(f"controller: the numeric core ran {jit.mode()}")
+        jit.report(self.get_logger(), "controller")
         if path := self._values.get("status_file"):
             status = {"node": "controller", "failure": self.failure, "refused": self.refused,
                       "refused_by_topic": {JOINT_STATES: self.source.chain.refused},

@@ -266,7 +266,7 @@ class PlantNode(Node):
             summary = self.plant.summary(wall)
             if self.settings.sync == "realtime":
                 summary += self.periods.summary(self.plant.step, self.plant.counts["stale"])
-            self.get_logger().info(f"plant: the numeric core ran {jit.mode()}")
+            jit.report(self.get_logger(), "plant")
             if message is None:
                 self.get_logger().info(f"plant: done: {summary}")
             else:
