@@ -179,7 +179,9 @@ def build(kernels, log=print) -> Path:
     exports, modules = {}, set()
     for kernel in kernels:
         modules.add(kernel.__module__)
-        if kernel.__module__ in JIT_ONLY or kernel.dispatcher is None:
+        # Only what Python called: a kernel that only compiled code calls is compiled into
+        # its callers (a fresh compile also gives it signatures of its own).
+        if kernel.__module__ in JIT_ONLY or kernel.dispatcher is None or not kernel.called:
             continue
         entries = []
         for i, full in enumerate(_exportable(kernel.dispatcher)):

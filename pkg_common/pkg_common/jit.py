@@ -38,6 +38,7 @@ class Kernel:
     def __init__(self, function, inline: bool = False):
         self.py_func, self.dispatcher, self.ahead = function, None, None
         self.inline = inline
+        self.called = False  # from Python: what the ahead-of-time build exports
         self.__name__, self.__qualname__ = function.__name__, function.__qualname__
         self.__module__, self.__doc__ = function.__module__, function.__doc__
 
@@ -62,6 +63,7 @@ class Kernel:
             if not _READY:
                 _MISSED.append(f"{self.__qualname__}{_shape(args)}")
             _materialize()
+        self.called = True
         return self.dispatcher(*args)
 
 

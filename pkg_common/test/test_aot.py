@@ -46,6 +46,19 @@ def test_every_export_of_a_kernel_is_told_apart_by_its_guard():
         assert len(set(specs)) == len(specs), f"{name}: exports with the same guard: {specs}"
 
 
+def test_only_the_kernels_python_calls_are_exported():
+    """A node calls the *_answer kernels; the step kernels and their callees run inside
+    compiled code only, so the module has no export of theirs (on a cold build numba gives
+    them signatures of their own as it compiles their callers)."""
+    exports = json.loads(aot.MANIFEST.read_text())["exports"]
+    for called in ("pkg_controllers.fpt_svd.fpt_svd_answer", "pkg_controllers.rfpt.rfpt_answer",
+                   "pkg_controllers.slotine_li.slotine_li_answer", "pkg_plant.stepper.euler_step"):
+        assert called in exports, sorted(exports)
+    for inside in ("pkg_controllers.fpt_svd.fpt_svd_step", "pkg_controllers.rfpt.rfpt_terms",
+                   "pkg_controllers.svd_grid.blend_kernel", "pkg_plant.friction.lugre"):
+        assert inside not in exports, sorted(exports)
+
+
 def test_a_compiled_callers_constants_are_not_exported():
     from numba.core import types
 

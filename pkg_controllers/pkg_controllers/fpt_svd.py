@@ -154,8 +154,8 @@ class FptSvd:
                                 float(gains.effort_limit))
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
-        fpt_svd_step(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
-                     *self.svd.kernel_args, self.state._replace(has_prev=True), ZERO3, True)
+        fpt_svd_answer(0.0, 0.001, ZERO3, ZERO3, config.trajectory.kernel_args, self._gains,
+                       *self.svd.kernel_args, self.state._replace(has_prev=True), ZERO3, True)
         iteration.input_for(ZERO3, gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
@@ -179,10 +179,11 @@ class FptSvd:
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         applied, self.applied = self.applied, None
-        r, self.state = fpt_svd_step(float(t), float(dt), q, qd,
-                                     self.config.trajectory.kernel_args, self._gains,
-                                     *self.svd.kernel_args, self.state, applied or ZERO3,
-                                     applied is not None)
+        raw, state = fpt_svd_answer(float(t), float(dt), q, qd,
+                                    self.config.trajectory.kernel_args, self._gains,
+                                    *self.svd.kernel_args, self.state, applied or ZERO3,
+                                    applied is not None)
+        r, self.state = FptSvdResult._make(raw), IterationState._make(state)
         self.out_of_region_count += r.out
         x = self.state.x
         internals = {"alpha": r.alpha, "alpha_raw": r.alpha_raw, "lambda": r.lambda_n,
@@ -276,3 +277,15 @@ class FptSvdLaw(FptSvd):
         if effort_limit is not None and effort_limit != config.effort_limit:
             config = replace(config, effort_limit=effort_limit)
         super().__init__(FptSvdConfig(estimate, config, trajectory))
+
+
+@compiled
+def fpt_svd_answer(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, state, applied,
+                   observe: bool):
+    """:func:`fpt_svd_step` for a Python caller (the class, so a node): its FptSvdResult and
+    IterationState as plain tuples in their fields' order (``[:]``), which the caller names
+    again with ``_make``: numba's boxing of a NamedTuple costs more than Python's
+    (docs/decisions.md, "Names at the boundary")."""
+    r, next_state = fpt_svd_step(t, dt, q, qd, trajectory, gains, nodes, width, by_q1, state,
+                                 applied, observe)
+    return r[:], next_state[:]

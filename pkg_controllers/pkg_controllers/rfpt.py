@@ -166,8 +166,8 @@ class Rfpt:
             g.model_offset, effort_limit)))
         self.reset(0.0, None, None)
         # compiled (or loaded from the cache) now, not at a first state
-        rfpt_terms(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains,
-                   self.state._replace(has_prev=True, has_x=True), ZERO3, True)
+        rfpt_answer(0.0, 0.001, ZERO3, ZERO3, trajectory.kernel_args, self._gains,
+                    self.state._replace(has_prev=True, has_x=True), ZERO3, True)
         iteration.input_for(ZERO3, self.gains)  # a switch's seed
 
     def loop_args(self) -> tuple:
@@ -188,10 +188,18 @@ class Rfpt:
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         applied, self.applied = self.applied, None
-        r, self.state = rfpt_terms(float(t), float(dt), q, qd, self.trajectory.kernel_args,
-                                   self._gains, self.state, applied or ZERO3,
-                                   applied is not None)
+        raw, state = rfpt_answer(float(t), float(dt), q, qd, self.trajectory.kernel_args,
+                                 self._gains, self.state, applied or ZERO3, applied is not None)
+        r, self.state = RfptResult._make(raw), IterationState._make(state)
         x = self.state.x
         internals = {"h_norm": r.h_norm, "sigma": r.sigma, "deformed_1": x[0],
                      "deformed_2": x[1], "deformed_3": x[2], "out_of_region": float(r.out)}
         return LawOutput(r.effort, r.qn, r.qdn, r.desired, internals)
+
+
+@compiled
+def rfpt_answer(t, dt, q, qd, trajectory, gains, state, applied, observe: bool):
+    """:func:`rfpt_terms` for a Python caller, as :func:`fpt_svd_answer`: its two
+    NamedTuples as plain tuples, named again by the caller."""
+    r, next_state = rfpt_terms(t, dt, q, qd, trajectory, gains, state, applied, observe)
+    return r[:], next_state[:]

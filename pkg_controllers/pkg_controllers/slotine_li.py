@@ -88,12 +88,14 @@ class SlotineLi:
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         p_hat = self.p_hat
-        effort, qn, qdn, vd, s, self.p_hat = slotine_li_answer(
+        raw, self.p_hat = slotine_li_answer(
             float(t), float(dt), q, qd, self.config.trajectory.kernel_args, self._kernel_gains,
             self._geometry, p_hat, self._adaptation)
+        step = SlotineLiStep._make(raw)
+        s = step.s
         internals = {"p_hat_1": p_hat[0], "p_hat_2": p_hat[1], "p_hat_3": p_hat[2],
                      "S_1": s[0], "S_2": s[1], "S_3": s[2]}
-        return LawOutput(effort, qn, qdn, vd, internals)
+        return LawOutput(step.effort, step.qn, step.qdn, step.vd, internals)
 
     def rule(self) -> tuple[AdaptationRule, RuleParams]:
         """The adaptation rule and its parameters (:class:`Adaptation`): the robust variants
@@ -132,12 +134,12 @@ def slotine_li_step(t: float, dt: float, q, qd, trajectory, gains, geometry, p_h
 @compiled
 def slotine_li_answer(t: float, dt: float, q, qd, trajectory, gains, geometry, p_hat,
                       adaptation):
-    """:func:`slotine_li_step` for a Python caller (the class, so a node): its answer read by
-    name and handed on flat, (Q, q^N, q̇^N, v̇, S, p̂_{n+1}). A NamedTuple returned to Python
-    costs its boxing, about 2 µs of a 5.4 µs update ahead of time (docs/decisions.md, "Names
-    at the boundary"); plain tuples cost next to nothing."""
+    """:func:`slotine_li_step` for a Python caller (the class, so a node): its SlotineLiStep
+    as a plain tuple in the fields' order (``r[:]``), which the caller names again with
+    ``SlotineLiStep._make``. numba's boxing of a NamedTuple costs more than Python's
+    (docs/decisions.md, "Names at the boundary")."""
     r, p_next = slotine_li_step(t, dt, q, qd, trajectory, gains, geometry, p_hat, adaptation)
-    return r.effort, r.qn, r.qdn, r.vd, r.s, p_next
+    return r[:], p_next
 
 
 @compiled(inline=True)
