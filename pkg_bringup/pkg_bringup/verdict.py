@@ -113,8 +113,8 @@ def judge(code: int, failed: str, logs: Path, why: str = "") -> Verdict:
         first = ""
         if failed and failed != "plant":
             first = why if "was killed by" in why else _own_error(logs, failed) or why
-        reason = first or plant.get("failure") or controller.get("failure") or why or \
-            (_last_error(logs, failed) if failed else "")
+        reason = first or _held_failure(logs, plant) or plant.get("failure") or \
+            controller.get("failure") or why or (_last_error(logs, failed) if failed else "")
         behind = machine_behind(quality)
         # a subscriber stopped for seconds can make a writer fail at the end: name it too
         return Verdict("failed", [r for r in (reason, behind) if r] +
@@ -151,6 +151,8 @@ def stall_reasons(logs: Path, plant: dict) -> list[str]:
     stops = _stops(logs)
     reasons, own = [], []
     for stall in plant.get("own_stalls", []):
+        if "limit_s" in stall:  # the realtime plant's failure: the verdict's first reason
+            continue
         if (held := _held_by(stall, stops)) is None:
             own.append(stall["s"])
             continue
@@ -176,6 +178,19 @@ def stall_reasons(logs: Path, plant: dict) -> list[str]:
             f"the {node.replace('_', ' ')} for {sum(b - a for a, b in spans):.2f} s"
             for node, spans in sorted(stops.items())))
     return reasons
+
+
+def _held_failure(logs: Path, plant: dict) -> str | None:
+    """A realtime plant that failed on a gap of its own loop while another node was stopped
+    (Fast DDS held its writer on the stopped reader's shared memory): that node's stop,
+    said as the cause. None where the plant itself did not run."""
+    stops = _stops(logs)
+    for stall in plant.get("own_stalls", []):
+        if "limit_s" in stall and (held := _held_by(stall, stops)) is not None:
+            return (f"the plant was held {stall['s']:.2f} s in the middleware at step "
+                    f"{stall['step']} while the {held} was stopped, longer than "
+                    f"outage_limit={stall['limit_s']} s: the run's timing is lost")
+    return None
 
 
 def _stops(logs: Path) -> dict[str, list]:

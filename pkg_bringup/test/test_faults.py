@@ -154,10 +154,16 @@ def test_a_controller_stopped_for_2_s_fails_the_realtime_run_with_the_outage_nam
     def check(out, code, err):
         assert code == 1, err
         line = verdict(err)
-        assert line.startswith("experiment: failed: /joint_commands silent for") and \
-            "longer than outage_limit=0.5 s" in line, line
-        assert "outage: /joint_commands silent for more than command_timeout=0.05 s" in \
-            (out / "logs" / "plant.log").read_text()
+        assert "longer than outage_limit=0.5 s" in line, line
+        if line.startswith("experiment: failed: the plant was held"):
+            # Fast DDS held the plant's writer on the stopped controller's shared memory
+            # (docs/faults.md): the verdict names the controller's stop as the cause
+            assert "in the middleware at step" in line and "while the controller was " \
+                "stopped" in line and "stopped by a signal: the controller for" in line, line
+        else:
+            assert line.startswith("experiment: failed: /joint_commands silent for"), line
+            assert "outage: /joint_commands silent for more than command_timeout=0.05 s" in \
+                (out / "logs" / "plant.log").read_text()
         assert "Traceback" not in err and no_process_left(out)
 
     kept_real_time(stop_the_controller(2.0), check, tmp_path)

@@ -156,3 +156,37 @@ def test_an_observer_stopped_before_it_could_time_itself_is_named_from_proc(tmp_
     assert judge(0, "", logs).reasons == [
         "the recorder did not run for 3.06 s (1 time(s)), nothing lost",
         "stopped by a signal: the recorder for 3.06 s"]
+
+
+REALTIME_GAP = {"s": 2.002, "ended": 102.0, "step": 10, "limit_s": 0.5}
+OWN_GAP_FAILURE = ("the plant itself did not run for 2.002 s at t=0.010 s (stopped, or starved "
+                   "of CPU), longer than outage_limit=0.5 s: the run's timing is lost")
+
+
+def realtime_failure_logs(tmp_path, stops: dict | None):
+    logs = logs_with(tmp_path, 0.0, OWN_GAP_FAILURE)
+    plant = json.loads((logs / "plant.status.json").read_text())
+    (logs / "plant.status.json").write_text(json.dumps({**plant, "own_stalls": [REALTIME_GAP]}))
+    if stops is not None:
+        (logs / "stops.json").write_text(json.dumps(stops))
+    return logs
+
+
+def test_a_realtime_plant_held_by_a_stopped_controller_fails_naming_the_controller(tmp_path):
+    """CI, 2026-12-21: a controller SIGSTOPped 10 ms into a realtime run held the plant's
+    loop 2.0 s inside Fast DDS (its writer on the stopped reader's shared memory). The plant
+    can only say that it did not run; the orchestrator saw the controller stopped over the
+    gap, so the verdict says the controller's stop held the plant."""
+    held = judge(1, "plant", realtime_failure_logs(tmp_path, {"controller": [[99.9, 101.98]]}))
+    assert held.kind == "failed"
+    assert held.reasons == [
+        "the plant was held 2.00 s in the middleware at step 10 while the controller was "
+        "stopped, longer than outage_limit=0.5 s: the run's timing is lost",
+        "stopped by a signal: the controller for 2.08 s"]
+
+
+def test_a_realtime_plant_that_did_not_run_itself_keeps_its_own_words(tmp_path):
+    for stops in (None, {"plant": [[99.9, 101.98]]}, {"controller": [[90.0, 91.0]]}):
+        own = judge(1, "plant", realtime_failure_logs(tmp_path, stops))
+        assert own.kind == "failed" and own.reasons[0] == OWN_GAP_FAILURE, (stops, own.reasons)
+        (tmp_path / "stops.json").unlink(missing_ok=True)

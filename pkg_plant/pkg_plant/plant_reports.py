@@ -72,6 +72,7 @@ def status_record(code: int, message: str | None, wall_s: float, plant, sources,
     if s.sync == "realtime":
         status["realtime"] = periods.quality(plant.step, plant.counts["stale"])
         status["inputs"] = plant.quality()
+        status["own_stalls"] = periods.stalls
     else:
         status["slow_inputs"] = watch.slow_inputs
         status["own_stalls"] = watch.own_stalls

@@ -224,6 +224,14 @@ class PeriodStats:
         self.late_tolerance_ns = late_tolerance_ns
         self.periods_ns: deque[int] = deque(maxlen=keep)
         self.late = 0
+        self.stalls: list[dict] = []  # the loop's own gap over its outage limit (its failure)
+
+    def stalled(self, gap_s: float, ended_s: float, step: int, limit_s: float) -> None:
+        """The loop did not run for ``gap_s`` up to ``ended_s`` (monotonic, the clock of
+        logs/stops.json): the verdict tells a plant held by a stopped peer from one that did
+        not run itself."""
+        self.stalls.append({"s": round(gap_s, 3), "ended": round(ended_s, 3), "step": step,
+                            "limit_s": limit_s})
 
     def record(self, period_ns: int, lateness_ns: int) -> None:
         self.periods_ns.append(period_ns)

@@ -49,6 +49,8 @@ class RealtimeLoop:
                 self._stop.wait(remaining / 1e9)  # rate keeping, not synchronisation
             now = time.perf_counter_ns()
             if now - previous > limit_ns:  # before the inputs are judged
+                self.periods.stalled((now - previous) / 1e9, time.monotonic(), self.steps(),
+                                     self.outage_limit)
                 self.fail(f"the plant itself did not run for {(now - previous) / 1e9:.3f} s "
                           f"at t={self.steps() * period / 1e9:.3f} s (stopped, or starved of "
                           f"CPU), longer than outage_limit={self.outage_limit} s: the run's "
