@@ -76,9 +76,11 @@ def experiment(compose: bool, duration: float = 20.0,
         log = (out / "logs" / ("graph.log" if compose else "plant.log")).read_text()
         counts = read_bag(out).counts()
     states = round(duration * 1000)
-    missing = {t: states - n for t, n in counts.items() if n < states}
-    if missing or len(counts) < len(GRAPH_TOPICS):  # a fast run that drops messages is no run
-        raise RuntimeError(f"the recorder lost messages: {missing or counts}")
+    # a fast run that drops messages is no run (the 1 kHz topics; /parameter_events and the
+    # live changes carry what happened, not one message a step)
+    missing = {t: states - counts.get(t, 0) for t in GRAPH_TOPICS if counts.get(t, 0) < states}
+    if missing:
+        raise RuntimeError(f"the recorder lost messages: {missing}")
     speed = float(re.search(r"\(([\d.]+)x real time\)", log).group(1))
     first = float(re.search(r"\[INFO\] \[([\d.]+)\] \[plant\]: plant: peers present", log)
                   .group(1))
