@@ -46,7 +46,7 @@ from pkg_plant.params import PlantParams
 
 from . import iteration
 from .iteration import ZERO3, IterationState
-from .law import LawOutput
+from .law import LawConfig, LawOutput
 from .svd_grid import PAPER_GRID, SvdGrid, blend_kernel
 from .trajectory import NominalTrajectory, sample_kernel
 
@@ -89,17 +89,9 @@ class FptSvdGains:
 
 
 @dataclass(frozen=True)
-class FptSvdConfig:
-    estimate: PlantParams = field(default_factory=PlantParams)  # for the SVD grid only
+class FptSvdConfig(LawConfig):  # the estimate serves the SVD grid only
     gains: FptSvdGains = field(default_factory=FptSvdGains)
-    trajectory: NominalTrajectory = field(default_factory=NominalTrajectory)
     grid: tuple = PAPER_GRID
-
-    def validate(self) -> FptSvdConfig:
-        self.estimate.validate("model.")
-        self.gains.validate()
-        self.trajectory.validate()
-        return self
 
 
 class StepGains(NamedTuple):

@@ -6,9 +6,13 @@ A law is a plain object: time and the period are arguments (as in ros2_control's
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol
 
 import numpy as np
+from pkg_plant.params import PlantParams
+
+from .trajectory import NominalTrajectory
 
 
 class LawOutput(NamedTuple):  # built every step: a NamedTuple, not a frozen dataclass
@@ -27,3 +31,19 @@ class ControlLaw(Protocol):
 
     def update(self, t: float, dt: float, q, qd) -> LawOutput:
         """Q_n for the measured state (q, q̇) at t_n; dt = t_n - t_{n-1} [s]."""
+
+
+@dataclass(frozen=True)
+class LawConfig:
+    """What a model-based law is built from: the model it holds (Slotine-Li's p̂ at a start;
+    FPT/SVD's SVD grid), its gains (each law's own dataclass, with ``validate()``), q^N."""
+
+    estimate: PlantParams = field(default_factory=PlantParams)
+    gains: object = None
+    trajectory: NominalTrajectory = field(default_factory=NominalTrajectory)
+
+    def validate(self):
+        self.estimate.validate("model.")
+        self.gains.validate()
+        self.trajectory.validate()
+        return self

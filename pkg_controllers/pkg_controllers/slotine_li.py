@@ -22,7 +22,7 @@ from pkg_plant.params import MODELS, PlantParams
 
 from pkg_plant import model
 
-from .law import LawOutput
+from .law import LawConfig, LawOutput
 from .trajectory import NominalTrajectory, sample_kernel
 
 
@@ -41,17 +41,13 @@ class SlotineLiGains:
 
 
 @dataclass(frozen=True)
-class SlotineLiConfig:
-    estimate: PlantParams = field(default_factory=PlantParams)  # the model the law holds
+class SlotineLiConfig(LawConfig):
     gains: SlotineLiGains = field(default_factory=SlotineLiGains)
-    trajectory: NominalTrajectory = field(default_factory=NominalTrajectory)
     variant: str = "paper"  # the regressor follows the plant's model variant
     adapt: bool = True
 
     def validate(self) -> SlotineLiConfig:
-        self.estimate.validate("model.")
-        self.gains.validate()
-        self.trajectory.validate()
+        super().validate()
         require_choice("model.variant", self.variant, MODELS)
         return self
 
@@ -112,8 +108,8 @@ class SlotineLi:
 class SlotineLiStep(NamedTuple):
     """What one step of eq (3) yields besides p̂_{n+1}."""
 
-    effort: tuple  # Q of eq (3) [N | N·m]
-    qn: tuple  # q^N(t) [m | rad]
+    effort: tuple  # Q of eq (3) [N·m | N]
+    qn: tuple  # q^N(t) [rad | m]
     qdn: tuple  # q̇^N(t)
     vd: tuple  # v̇ = q̈^N - Λ ė
     s: tuple  # S = ė + Λ e
