@@ -102,7 +102,7 @@ def mode() -> str:
 
 def report(logger, who: str) -> None:
     """Tell ``logger`` (a node's) how its kernels ran: a warning where a call missed the
-    ahead-of-time build and made the process import numba (0.65 s of start-up)."""
+    ahead-of-time build and made the process import numba (a slower start, docs/compiled.md)."""
     (logger.warning if _MISSED else logger.info)(f"{who}: the numeric core ran {mode()}")
 
 
